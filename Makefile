@@ -1,0 +1,50 @@
+# Breather: `make demo` plays the main job, `make test` runs every test.
+# Both install what they need first (Debian packages when missing, the Python package
+# into .venv); a second run is quick and changes nothing.
+
+SHELL := /bin/bash
+VENV := .venv
+STAMP := $(VENV)/.installed
+PYTHON ?= python3
+SYSTEM_PACKAGES := supercollider-language supercollider-server jackd2 espeak-ng libespeak-ng1 liblo-tools
+SYSTEM_COMMANDS := sclang scsynth jackd jack_lsp espeak-ng oscsend
+
+.PHONY: demo test pytest sctest bench setup system clean
+
+demo: setup
+	$(VENV)/bin/breather parse examples/passage.txt
+
+test: setup
+	$(VENV)/bin/pytest tests/python
+	tests/harness/with-jack.sh tests/harness/run-sclang-tests.sh
+
+pytest: setup
+	$(VENV)/bin/pytest tests/python
+
+sctest: setup
+	tests/harness/with-jack.sh tests/harness/run-sclang-tests.sh
+
+bench: setup
+	$(VENV)/bin/python tests/bench_parse.py
+
+setup: system $(STAMP)
+
+system:
+	@missing=""; \
+	for c in $(SYSTEM_COMMANDS); do command -v $$c >/dev/null || missing="$$missing $$c"; done; \
+	/sbin/ldconfig -p 2>/dev/null | grep -q 'libespeak-ng.so.1 ' || missing="$$missing libespeak-ng"; \
+	if [ -n "$$missing" ]; then \
+		echo "Installing Debian packages (missing:$$missing)"; \
+		sudo=""; [ "$$(id -u)" = 0 ] || sudo=sudo; \
+		$$sudo apt-get update -q && \
+		DEBIAN_FRONTEND=noninteractive $$sudo apt-get install -y -q --no-install-recommends $(SYSTEM_PACKAGES); \
+	fi
+
+$(STAMP): python/pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -e 'python[test]'
+	touch $@
+
+clean:
+	rm -rf $(VENV) out

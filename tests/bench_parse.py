@@ -1,0 +1,51 @@
+"""Benchmark: breath-group parsing is linear in the length of the text.
+
+Parses 1 MB and 4 MB of prose (the test fixture repeated, with its numbers and
+abbreviations) and prints the best of three runs for each and their ratio. A linear parser gives a
+ratio near 4; the goal is 1 MB in under 1 s and a ratio under 4.5.
+Run: .venv/bin/python tests/bench_parse.py
+"""
+
+import time
+from pathlib import Path
+
+from breather import syllables
+from breather.groups import breath_groups
+
+PROSE = (Path(__file__).parent / "python" / "data" / "prose.txt").read_text()
+
+
+def text_of(size: int) -> str:
+    # Numbered paragraphs, so that the words are not all the same few hundred.
+    parts, total, n = [], 0, 0
+    while total < size:
+        piece = f"Chapter {n}. {PROSE}\n\n"
+        parts.append(piece)
+        total += len(piece)
+        n += 1
+    return "".join(parts)[:size]
+
+
+def seconds(text: str, repeats: int = 3) -> tuple[float, int]:
+    """The best of a few runs, each counting its words afresh (no warm syllable cache)."""
+    best, count = float("inf"), 0
+    for _ in range(repeats):
+        syllables.count_word.cache_clear()
+        start = time.perf_counter()
+        count = len(breath_groups(text, 14, 28))
+        best = min(best, time.perf_counter() - start)
+    return best, count
+
+
+def main() -> None:
+    syllables.count_text(PROSE)  # load the dictionary outside the timing
+    one, four = text_of(1_000_000), text_of(4_000_000)
+    t1, g1 = seconds(one)
+    t4, g4 = seconds(four)
+    print(f"1 MB: {t1:.3f} s ({g1} groups)")
+    print(f"4 MB: {t4:.3f} s ({g4} groups)")
+    print(f"ratio 4 MB / 1 MB: {t4 / t1:.2f}  (linear = 4.0; goal < 4.5, and 1 MB < 1 s)")
+
+
+if __name__ == "__main__":
+    main()

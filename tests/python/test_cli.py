@@ -1,0 +1,81 @@
+"""The breather command line, run as a real process: output and bad input."""
+
+import json
+import subprocess
+import sys
+import shutil
+from pathlib import Path
+
+import pytest
+
+BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
+PASSAGE = Path(__file__).parents[2] / "examples" / "passage.txt"
+
+
+def run(*args, stdin=b""):
+    return subprocess.run([BREATHER, *args], input=stdin, capture_output=True, timeout=60)
+
+
+def test_syllables_prints_one_line_per_word():
+    result = run("syllables", "every", "idea", "rhythm", "1999")
+    assert result.returncode == 0
+    assert result.stdout.decode().splitlines() == ["every\t3", "idea\t3", "rhythm\t2", "1999\t5"]
+
+
+def test_parse_json_tiles_the_file():
+    result = run("parse", "--json", str(PASSAGE))
+    assert result.returncode == 0, result.stderr
+    groups = json.loads(result.stdout)
+    text = PASSAGE.read_text()
+    assert "".join(g["text"] for g in groups) == text
+    for g in groups:
+        assert set(g) >= {"text", "start", "end", "spoken", "syllables", "break"}
+        assert text[g["start"]:g["end"]] == g["text"]
+    assert groups[-1]["break"] == "end"
+
+
+def test_parse_reads_stdin_and_takes_options():
+    text = "One, two; three. Four_ five six seven eight nine ten.".encode()
+    result = run("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._", "-", stdin=text)
+    assert result.returncode == 0, result.stderr
+    groups = json.loads(result.stdout)
+    # The budget is reached at "three."; "," is 12 characters back, past the limit, and
+    # ";" is 7 back: ";" outranks ".", which lies right there.
+    assert (groups[0]["text"], groups[0]["break"]) == ("One, two; ", ";")
+    plain = run("parse", "--syllables", "3", stdin=text)
+    assert len(plain.stdout.decode().splitlines()) >= 2
+
+
+def test_python_dash_m_is_the_same_command():
+    result = subprocess.run([sys.executable, "-m", "breather", "syllables", "hello"], capture_output=True, timeout=60)
+    assert result.stdout == b"hello\t2\n"
+
+
+@pytest.mark.parametrize(
+    "args, stdin, message",
+    [
+        (["parse", "/no/such/file"], b"", "cannot read"),
+        (["parse", "-"], b"caf\xe9", "not valid UTF-8"),
+        (["parse", "--syllables", "0"], b"x", "positive"),
+        (["parse", "--syllables", "-3"], b"x", "positive"),
+        (["parse", "--syllables", "many"], b"x", "not a number"),
+        (["parse", "--syllables", "nan"], b"x", "positive"),
+        (["parse", "--urgency-limit", "-1"], b"x", "zero or a positive"),
+        (["parse", "--markers", "x"], b"x", "unknown pause marker"),
+        (["parse", "--lang", "xx_YY"], b"x", "no hyphenation dictionary"),
+        (["syllables"], b"", "required"),
+        (["dance"], b"", "invalid choice"),
+        ([], b"", "required"),
+    ],
+)
+def test_bad_input_gets_one_line_and_status_2(args, stdin, message, tmp_path):
+    result = run(*args, stdin=stdin)
+    assert result.returncode == 2
+    assert result.stdout == b""
+    lines = result.stderr.decode().splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+
+
+def test_a_directory_is_unreadable(tmp_path):
+    result = run("parse", str(tmp_path))
+    assert result.returncode == 2 and result.stdout == b"" and b"cannot read" in result.stderr

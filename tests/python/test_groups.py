@@ -1,0 +1,198 @@
+"""The breath-group parser: the paper's algorithm, and the groups tiling the text."""
+
+import re
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from breather.groups import DEFAULT_MARKERS, TextIndex, breath_groups, parse_markers, spoken_text
+
+PAPER_EXAMPLE = "Hello there. I was wondering_ whether you could help me."
+
+
+def texts(groups):
+    return [g.text for g in groups]
+
+
+def assert_tiles(text, groups):
+    assert "".join(g.text for g in groups) == text
+    position = 0
+    for g in groups:
+        assert g.start == position and g.end > g.start
+        assert text[g.start:g.end] == g.text
+        position = g.end
+    assert position == len(text)
+
+
+def assert_no_word_split(text, groups):
+    for g in groups[:-1]:
+        # The character before the break is white space, or the next group starts a word
+        # after white space: never a break between two non-space characters.
+        assert g.text[-1].isspace() or not text[g.end].isspace() and text[g.end - 1].isspace(), (g, text[g.end:g.end + 5])
+
+
+def test_breaks_at_the_period_within_the_urgency_limit():
+    groups = breath_groups(PAPER_EXAMPLE, length_utterance=4, urgency_limit=8)
+    assert texts(groups)[0] == "Hello there. "
+    assert groups[0].brk == "."
+
+
+def test_the_period_wins_over_a_nearer_underscore():
+    # Budget reached at "wondering_" (8 syllables); "." is 17 characters back, "_" right here.
+    groups = breath_groups(PAPER_EXAMPLE, length_utterance=8, urgency_limit=20)
+    assert texts(groups)[0] == "Hello there. "
+    groups = breath_groups(PAPER_EXAMPLE, length_utterance=8, urgency_limit=16)
+    assert texts(groups)[0] == "Hello there. I was wondering_ "
+    assert groups[0].brk == "_"
+
+
+def test_breaks_at_a_word_when_every_marker_is_too_far():
+    text = "one two three four five six seven eight nine ten eleven twelve."
+    groups = breath_groups(text, length_utterance=3, urgency_limit=2)
+    assert texts(groups)[0] == "one two three "
+    assert groups[0].brk == "word"
+    assert groups[-1].brk == "end"
+
+
+def test_a_tie_between_forward_and_backward_goes_backward():
+    # One syllable a word: the budget is reached at "c" (end 9); "ah." ends 6 characters
+    # back, "eh." ends 6 characters ahead.
+    text = "ah. bbb c d eh. f"
+    index = TextIndex(text)
+    assert index.cumulative[:4] == [0, 1, 2, 3]
+    assert [index.word_ends[i] for i in index.marker_words["."]] == [3, 15]
+    groups = breath_groups(text, length_utterance=3, urgency_limit=10)
+    assert texts(groups)[0] == "ah. "
+
+
+def test_forward_marker_when_nearer():
+    text = "aa bb. cc dd ee ff gg. hh"
+    groups = breath_groups(text, length_utterance=3, urgency_limit=10)
+    assert texts(groups)[0] == "aa bb. "
+    groups = breath_groups(text, length_utterance=6, urgency_limit=10)
+    assert texts(groups)[0] == "aa bb. cc dd ee ff gg. "
+
+
+def test_a_word_longer_than_the_budget_stays_whole():
+    word = "antidisestablishmentarianism"
+    groups = breath_groups(f"{word} is long", length_utterance=2, urgency_limit=0)
+    assert groups[0].text == f"{word} "
+    assert groups[0].syllables > 2
+
+
+def test_text_that_ends_before_the_budget_is_one_group():
+    groups = breath_groups("Just a few words", length_utterance=50)
+    assert len(groups) == 1 and groups[0].brk == "end"
+
+
+def test_the_underscore_is_never_spoken_and_white_space_collapses():
+    groups = breath_groups("Wait_ for it _ now\t\tplease\r\n", length_utterance=100)
+    assert groups[0].spoken == "Wait for it now please"
+    assert spoken_text("a_b") == "a b"
+
+
+def test_periods_that_end_no_sentence_are_no_markers():
+    text = "Dr. Smith met J. Doe at 3.14 and e.g. them all."
+    index = TextIndex(text)
+    assert [text[index.word_starts[i]:index.word_ends[i]] for i in index.marker_words["."]] == ["all."]
+    # At the end of the text an abbreviation's period does end the sentence.
+    assert TextIndex("Ask the Dr.").marker_words["."] == [2]
+    # "p.m." and "etc." may end sentences.
+    assert len(TextIndex("It was 5 p.m. Then etc. So").marker_words["."]) == 2
+
+
+def test_markers_after_closing_quotes_and_line_breaks():
+    text = 'He said "stop." Then\nleft'
+    index = TextIndex(text, parse_markers(".\\n"))
+    assert index.marker_words["."] == [2]
+    assert index.marker_words["\n"] == [3]
+
+
+def test_user_markers_and_priority():
+    text = "first part, second part; third part, and the end"
+    groups = breath_groups(text, length_utterance=4, urgency_limit=30, markers=(";", ","))
+    assert groups[0].text == "first part, second part; "
+    assert groups[0].brk == ";"
+
+
+def test_marker_specs():
+    assert parse_markers(None) == DEFAULT_MARKERS
+    assert parse_markers("._,,") == (".", "_", ",")
+    assert parse_markers("\\n—") == ("\n", "—")
+    for bad in ["", "x", ".a"]:
+        with pytest.raises(ValueError):
+            parse_markers(bad)
+
+
+@pytest.mark.parametrize("budget, limit", [(0, 10), (-1, 10), (float("nan"), 10), (float("inf"), 3), (3, -1)])
+def test_bad_budgets_are_refused(budget, limit):
+    with pytest.raises(ValueError):
+        breath_groups("some text", budget, limit)
+
+
+def test_empty_and_wordless_texts():
+    assert breath_groups("") == []
+    for text in ["   ", "\n\t", "_ _ _", "..."]:
+        groups = breath_groups(text)
+        assert_tiles(text, groups)
+        assert len(groups) == 1 and groups[0].syllables == 0
+
+
+def test_next_group_from_an_offset_matches_the_whole_parse():
+    text = PAPER_EXAMPLE * 5
+    whole = breath_groups(text, 6, 12)
+    index = TextIndex(text)
+    for g in whole:
+        assert index.next_group(g.start, 6, 12) == g
+    with pytest.raises(ValueError, match="not a group boundary"):
+        index.next_group(2, 6, 12)
+    with pytest.raises(ValueError, match="outside"):
+        index.next_group(len(text), 6, 12)
+
+
+def test_groups_of_read_prose_have_the_budget_on_average():
+    from pathlib import Path
+
+    text = (Path(__file__).parent / "data" / "prose.txt").read_text()
+    groups = breath_groups(text, 14, 28)
+    mean = sum(g.syllables for g in groups) / len(groups)
+    assert 10 <= mean <= 18
+    assert_tiles(text, groups)
+
+
+# Adversarial text: words, markers, white space of every kind, scripts of every direction.
+_pieces = st.sampled_from(
+    ["word", "Dr.", "3.14", "e.g.", "end.", "_", "__", ".", "...", " ", "  ", "\t", "\n", "\r\n",
+     "\u00a0", "\u2028", "é", "naïve", "日本語の文", "😀", "👩‍👩‍👧", "שלום", "مرحبا", "1999", "$42.50",
+     "I'm", "—", ",", ";", "?!", "x" * 1000, "\u200b", "\x00", "A.", "e\u0301"]
+)
+adversarial = st.lists(_pieces, max_size=60).map("".join)
+anything = st.text(max_size=300)
+
+
+@settings(max_examples=300, deadline=None)
+@given(text=st.one_of(adversarial, anything), budget=st.floats(0.5, 40), limit=st.floats(0, 80),
+       markers=st.sampled_from([".", "._", "._,;:?!", "\\n._—", "_"]))
+def test_groups_tile_any_text_and_never_split_a_word(text, budget, limit, markers):
+    groups = breath_groups(text, budget, limit, parse_markers(markers))
+    assert_tiles(text, groups)
+    assert_no_word_split(text, groups)
+    for g in groups:
+        assert g.spoken == " ".join(g.text.replace("_", " ").split())
+        assert "_" not in g.spoken
+        assert g.brk in (*parse_markers(markers), "word", "end")
+    if groups:
+        assert groups[-1].brk == "end" or groups[-1].end == len(text)
+
+
+@settings(max_examples=100, deadline=None)
+@given(words=st.lists(st.from_regex(r"[a-z]{1,8}[._]?", fullmatch=True), min_size=1, max_size=80),
+       budget=st.integers(1, 20))
+def test_a_group_reaches_its_budget_unless_it_is_the_last(words, budget):
+    text = " ".join(words)
+    groups = breath_groups(text, budget, 2 * budget)
+    words_spoken = [w for g in groups for w in g.text.split()]
+    assert words_spoken == text.split(), "no word is lost or doubled"
+    for g in groups:
+        if g.brk == "word":
+            assert g.syllables >= budget
