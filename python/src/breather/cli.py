@@ -1,4 +1,4 @@
-"""The ``breather`` command line: syllable counts and breath groups from the shell.
+"""The ``breather`` command line: syllables, breath groups, TTS measurement, the OSC service.
 
 Each sub-command prints its result on stdout. Bad input (a missing or unreadable file,
 text that is not UTF-8, a budget that is not a positive number...) gets one line on
@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
+import os
 import sys
 from typing import NoReturn, Sequence
 
-from breather import __version__, groups, syllables
+from breather import __version__, cache, groups, speech, syllables, tts
+from breather.service import SidecarService
 
 
 class UsageError(Exception):
@@ -78,7 +81,70 @@ def build_parser() -> argparse.ArgumentParser:
                        help='pause markers in priority order, one character each, \\n for a line break (default "._")')
     parse.add_argument("--lang", type=_language, default="en", help="language (default en)")
     parse.add_argument("--json", action="store_true", help="print one JSON array of groups")
+
+    measure = commands.add_parser("measure", help="render one text with TTS and measure it")
+    measure.add_argument("text", metavar="TEXT")
+    _voice_options(measure)
+    _cache_options(measure)
+
+    serve = commands.add_parser("serve", help="answer SuperCollider over OSC")
+    serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    serve.add_argument("--port", type=_port, default=57140, help="UDP port, 0 for any free one (default 57140)")
+    serve.add_argument("--parent-pid", type=int, default=None, metavar="PID",
+                       help="exit when this process (the sclang that started us) is gone")
+    serve.add_argument("--tts-workers", type=_count, default=2, metavar="N", help="TTS processes (default 2)")
+    _cache_options(serve)
     return parser
+
+
+def _port(value: str) -> int:
+    try:
+        port = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a port number") from None
+    if not 0 <= port < 65536:
+        raise argparse.ArgumentTypeError(f"{port} is not a port number (0..65535)")
+    return port
+
+
+def _count(value: str) -> int:
+    try:
+        count = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
+    if not 1 <= count <= 64:
+        raise argparse.ArgumentTypeError(f"{count} is not between 1 and 64")
+    return count
+
+
+def _voice_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--rate", type=_positive_number, default=tts.DEFAULT_RATE, metavar="R",
+                        help=f"speech rate in words per minute (default {tts.DEFAULT_RATE:g})")
+    parser.add_argument("--volume", type=float, default=1.0, metavar="V", help="TTS volume 0..1 (default 1)")
+    parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the engine's)")
+
+
+def _cache_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--cache", default=None, metavar="DIR", help="render cache directory")
+    parser.add_argument("--cache-max-mb", type=_positive_number, default=512, metavar="MB",
+                        help="bound of the render cache (default 512)")
+    parser.add_argument("--tts-timeout", type=_positive_number, default=tts.DEFAULT_TIMEOUT, metavar="S",
+                        help=f"seconds a render may take (default {tts.DEFAULT_TIMEOUT:g})")
+    parser.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
+                        help="the TTS engine class (default pyttsx3 on espeak-ng)")
+
+
+def _renderer(args: argparse.Namespace, workers: int) -> speech.SpeechRenderer:
+    try:
+        store = cache.RenderCache(args.cache, int(args.cache_max_mb * 1024 * 1024))
+    except OSError as error:
+        raise UsageError(f"cannot use cache directory {args.cache}: {error.strerror or error}") from None
+    try:
+        tts.load_engine_class(args.tts_engine)
+    except (ValueError, ImportError, AttributeError) as error:
+        raise UsageError(f"cannot load TTS engine {args.tts_engine!r}: {error}") from None
+    pool = tts.TTSPool(workers, args.tts_engine, args.tts_timeout)
+    return speech.SpeechRenderer(store, pool)
 
 
 def _read_text(name: str) -> str:
@@ -111,11 +177,49 @@ def _run_parse(args: argparse.Namespace) -> str:
     return "".join(lines)
 
 
+def _run_measure(args: argparse.Namespace) -> str:
+    settings = tts.VoiceSettings(args.rate, args.volume, args.voice)
+    try:
+        settings.check()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    renderer = _renderer(args, workers=1)
+    try:
+        spoken = groups.spoken_text(args.text)
+        result = renderer.render(spoken, syllables.count_text(spoken), settings)
+    finally:
+        renderer.pool.close()
+    if result.status == "estimated":
+        raise UsageError(f"could not render: {result.message}")
+    fields = {"path": result.path, "duration": result.duration, "speech_start": result.speech_start,
+              "speech_end": result.speech_end, "status": result.status, "spoken": spoken}
+    return json.dumps(fields, ensure_ascii=False) + "\n"
+
+
+def _run_serve(args: argparse.Namespace) -> str:
+    renderer = _renderer(args, workers=args.tts_workers)
+    try:
+        service = SidecarService(renderer, args.host, args.port)
+    except OSError as error:
+        renderer.pool.close()
+        raise UsageError(f"cannot listen on {args.host}:{args.port}: {error.strerror or error}") from None
+    service.stop_on_signals()
+    if args.parent_pid is not None:
+        service.stop_when_parent_exits(args.parent_pid)
+    if renderer.pool.start_error:
+        print(f"breather: warning: {renderer.pool.start_error}; groups get estimated durations", file=sys.stderr)
+    print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()})", flush=True)
+    service.serve_forever()
+    return ""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    logging.basicConfig(level=logging.WARNING, format="breather: %(message)s")
     parser = build_parser()
+    commands = {"syllables": _run_syllables, "parse": _run_parse, "measure": _run_measure, "serve": _run_serve}
     try:
         args = parser.parse_args(argv)
-        output = {"syllables": _run_syllables, "parse": _run_parse}[args.command](args)
+        output = commands[args.command](args)
     except UsageError as error:
         print(f"breather: {error}", file=sys.stderr)
         return 2

@@ -1,0 +1,67 @@
+"""Spoken text to a measured WAV file: the cache first, then TTS, then the measurement.
+
+``SpeechRenderer.render`` always answers. When TTS fails (espeak-ng missing, an unknown
+voice, an engine that hangs past its limit) the answer has no file, a duration estimated
+from the syllables and the rate, and a message that says what went wrong, so that the
+character can still breathe in time.
+
+Loudness is not rendered: files are made at the TTS volume asked for (1.0 by default),
+and SuperCollider applies ``speakingLoudness`` as gain at playback, so a change of loudness
+needs no new render and reuses the cache.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from dataclasses import dataclass
+
+from breather import __version__
+from breather.cache import RenderCache, render_key
+from breather.measure import Measurement, measure
+from breather.tts import TTSError, TTSPool, VoiceSettings, engine_version, estimate_duration
+
+
+@dataclass(frozen=True)
+class Rendered:
+    """The answer for one utterance; ``path`` is "" when nothing was rendered."""
+
+    status: str  # "ok", "empty" (nothing to say) or "estimated" (TTS failed)
+    path: str
+    duration: float
+    speech_start: float
+    speech_end: float
+    message: str = ""
+
+    @classmethod
+    def measured(cls, path: str, m: Measurement) -> "Rendered":
+        return cls("ok", path, m.duration, m.speech_start, m.speech_end)
+
+
+class SpeechRenderer:
+    def __init__(self, cache: RenderCache, pool: TTSPool):
+        self.cache = cache
+        self.pool = pool
+        self.engine = f"{pool.engine_spec}; {engine_version()}; breather {__version__}"
+
+    def render(self, spoken: str, syllables: int, settings: VoiceSettings) -> Rendered:
+        if not spoken.strip():
+            return Rendered("empty", "", 0.0, 0.0, 0.0)
+        key = render_key(text=spoken, rate=settings.rate, volume=settings.volume,
+                         voice=settings.voice, engine=self.engine)
+        with self.cache.lock(key):
+            path = self.cache.lookup(key)
+            if path is not None:
+                with contextlib.suppress(RuntimeError, OSError):
+                    return Rendered.measured(str(path), measure(path))
+            temp = self.cache.temp_path_for(key)
+            try:
+                self.pool.render(spoken, str(temp), settings)
+                m = measure(temp)
+                path = self.cache.commit(key, temp)
+            except (TTSError, RuntimeError, OSError) as error:
+                with contextlib.suppress(OSError):
+                    os.remove(temp)
+                estimate = estimate_duration(syllables, settings.rate)
+                return Rendered("estimated", "", estimate, 0.0, estimate, str(error))
+        return Rendered.measured(str(path), m)

@@ -1,0 +1,300 @@
+"""Text to speech in worker processes: pyttsx3 on espeak-ng, isolated and time-limited.
+
+pyttsx3's engine is not thread-safe and its ``runAndWait`` can block, so each engine
+lives in a process of its own (``TTSWorker``), and a small pool of them serves renders
+(``TTSPool``). A render that does not finish within its time limit, or a worker that dies,
+costs only that worker: it is killed and replaced, and the caller gets a ``TTSError``. A
+stuck render never blocks the other requests.
+
+An engine is any class with ``voices() -> list[str]`` and
+``render(text, path, rate, volume, voice)``; ``Pyttsx3Engine`` is the real one, and
+``--tts-engine module:Class`` picks another (tests use it to make an engine hang).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import importlib
+import multiprocessing
+import multiprocessing.connection
+import os
+import queue
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+DEFAULT_ENGINE = "breather.tts:Pyttsx3Engine"
+DEFAULT_RATE = 175.0  # words per minute: espeak-ng's own default speed
+RATE_RANGE = (80.0, 450.0)  # what espeak-ng accepts
+DEFAULT_TIMEOUT = 5.0
+RESTART_BACKOFF = 5.0  # seconds between tries to start an engine that failed to start
+# Seconds per syllable at DEFAULT_RATE, for estimates when TTS fails: espeak-ng's English
+# voice at 175 wpm, measured over the test prose (about 4.6 syllables per second).
+SECONDS_PER_SYLLABLE = 0.215
+_CONTEXT = multiprocessing.get_context("spawn")
+
+
+class TTSError(Exception):
+    """A render failed; the message says why in words a user can act on."""
+
+
+class TTSRequestError(TTSError):
+    """The engine is well but refused this request (an unknown voice, text it cannot say)."""
+
+
+@dataclass(frozen=True)
+class VoiceSettings:
+    rate: float = DEFAULT_RATE  # words per minute
+    volume: float = 1.0  # 0..1, the TTS engine's own volume
+    voice: str = ""  # an engine voice id; "" for the engine's default
+
+    def check(self) -> None:
+        if not RATE_RANGE[0] <= self.rate <= RATE_RANGE[1]:
+            raise ValueError(f"rate {self.rate} is outside {RATE_RANGE[0]:g}..{RATE_RANGE[1]:g} words per minute")
+        if not 0.0 <= self.volume <= 1.0:
+            raise ValueError(f"volume {self.volume} is outside 0..1")
+        if len(self.voice) > 100 or any(not (c.isalnum() or c in "-_/+.") for c in self.voice):
+            raise ValueError(f"voice {self.voice[:100]!r} is not a voice id")
+
+
+def estimate_duration(syllables: int, rate: float = DEFAULT_RATE) -> float:
+    """Seconds of speech for a number of syllables at a rate, when nothing was measured."""
+    return syllables * SECONDS_PER_SYLLABLE * DEFAULT_RATE / rate
+
+
+class Engine(Protocol):
+    def voices(self) -> list[str]: ...
+
+    def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None: ...
+
+
+class Pyttsx3Engine:
+    """pyttsx3's espeak-ng driver, writing 16-bit mono WAV files.
+
+    pyttsx3's espeak driver sets the voice, rate and volume, and the samples are collected
+    through pyttsx3's own espeak-ng binding, synchronously. pyttsx3 2.99's ``save_to_file``
+    polls espeak-ng's asynchronous callbacks and, seen here, now and then writes an empty
+    file or loses the last buffer, which would break sync; and its ``setProperty`` only
+    queues a change for ``runAndWait``, so the driver is told directly. espeak-ng speaks at
+    22,050 Hz, as pyttsx3 assumes.
+    """
+
+    SAMPLE_RATE = 22050
+
+    def __init__(self) -> None:
+        import pyttsx3
+        from pyttsx3.drivers import _espeak
+
+        self._espeak = _espeak
+        engine = pyttsx3.init("espeak")
+        self._driver = getattr(getattr(engine, "proxy", None), "_driver", None)
+        if self._driver is None:
+            raise TTSError("this pyttsx3 version has no espeak driver where Breather expects it")
+        self._default_voice = self._driver.getProperty("voice")
+        self._voices = [v.id for v in self._driver.getProperty("voices")]
+        self._chunks: list[bytes] = []
+        self._done = threading.Event()
+        _espeak.SetSynthCallback(self._collect)
+
+    def _collect(self, wav: Any, count: int, events: Any) -> int:
+        """espeak-ng's callback, on its own thread: keep the samples, note the end."""
+        if count > 0:
+            self._chunks.append(ctypes.string_at(wav, count * 2))
+        i = 0
+        while events[i].type != self._espeak.EVENT_LIST_TERMINATED:
+            if events[i].type == self._espeak.EVENT_MSG_TERMINATED:
+                self._done.set()
+            i += 1
+        return 0
+
+    def voices(self) -> list[str]:
+        return list(self._voices)
+
+    def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None:
+        import numpy as np
+        import soundfile
+
+        self._driver.setProperty("voice", voice or self._default_voice)
+        self._driver.setProperty("rate", int(round(rate)))
+        self._driver.setProperty("volume", volume)
+        self._chunks = []
+        self._done.clear()
+        flags = self._espeak.ENDPAUSE | self._espeak.CHARS_UTF8
+        if self._espeak.Synth(text.encode("utf-8"), flags=flags) != 0:
+            raise TTSError("espeak-ng refused the text")
+        # The end-of-message event comes with the last buffer. (espeak_Synchronize would do
+        # too, but it polls every 20 ms, which is most of a render's time.)
+        if not self._done.wait(60):
+            raise TTSError("espeak-ng did not finish the text")
+        samples = np.frombuffer(b"".join(self._chunks), dtype=np.int16)
+        soundfile.write(path, samples, self.SAMPLE_RATE, subtype="PCM_16", format="WAV")
+
+
+def engine_version() -> str:
+    """Names the engine's version, for cache keys: a new espeak-ng renders anew."""
+    import subprocess
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        pyttsx3_version = version("pyttsx3")
+    except PackageNotFoundError:
+        pyttsx3_version = "?"
+    try:
+        espeak = subprocess.run(["espeak-ng", "--version"], capture_output=True, text=True, timeout=5).stdout
+        espeak = espeak.split("Data at")[0].strip()
+    except (OSError, subprocess.SubprocessError):
+        espeak = "espeak-ng ?"
+    return f"pyttsx3 {pyttsx3_version}; {espeak}"
+
+
+def load_engine_class(spec: str) -> type:
+    """The class named by "module:Class"; only a name to import, never code to run."""
+    module_name, _, class_name = spec.partition(":")
+    if not module_name or not class_name.isidentifier():
+        raise ValueError(f"engine {spec!r} is not of the form module:Class")
+    return getattr(importlib.import_module(module_name), class_name)
+
+
+def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) -> None:
+    try:
+        engine = load_engine_class(engine_spec)()
+        voices = set(engine.voices())
+    except Exception as error:  # noqa: BLE001 - any failure to start is reported as such
+        conn.send(("failed", f"the TTS engine did not start: {error}"))
+        return
+    conn.send(("ready", sorted(voices)))
+    while True:
+        try:
+            job = conn.recv()
+        except EOFError:
+            return
+        text, path, rate, volume, voice = job
+        if voice and voice not in voices:
+            conn.send(("error", f"unknown voice {voice!r}"))
+            continue
+        try:
+            engine.render(text, path, rate, volume, voice)
+            conn.send(("ok", None))
+        except Exception as error:  # noqa: BLE001
+            conn.send(("error", f"TTS failed: {error}"))
+
+
+class TTSWorker:
+    """One engine in one process; ``render`` waits at most ``timeout`` seconds."""
+
+    def __init__(self, engine_spec: str = DEFAULT_ENGINE, start_timeout: float = 20.0):
+        self.engine_spec = engine_spec
+        parent, child = _CONTEXT.Pipe()
+        self._conn = parent
+        self._process = _CONTEXT.Process(target=_worker_main, args=(child, engine_spec), daemon=True)
+        self._process.start()
+        child.close()
+        self.voices: list[str] = []
+        if not parent.poll(start_timeout):
+            self.close()
+            raise TTSError(f"the TTS engine did not start within {start_timeout:g} s")
+        try:
+            status, payload = parent.recv()
+        except EOFError:
+            self.close()
+            raise TTSError("the TTS engine's process died while starting") from None
+        if status != "ready":
+            self.close()
+            raise TTSError(str(payload))
+        self.voices = payload
+
+    def render(self, text: str, path: str, settings: VoiceSettings, timeout: float) -> None:
+        try:
+            self._conn.send((text, path, settings.rate, settings.volume, settings.voice))
+            if not self._conn.poll(timeout):
+                raise TTSError(f"the TTS engine did not answer within {timeout:g} s")
+            status, message = self._conn.recv()
+        except (EOFError, OSError, BrokenPipeError):
+            raise TTSError("the TTS engine's process died") from None
+        if status != "ok":
+            raise TTSRequestError(message)
+
+    def alive(self) -> bool:
+        return self._process.is_alive()
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            self._conn.close()
+        if self._process.is_alive():
+            self._process.kill()
+        self._process.join(timeout=5)
+
+
+class TTSPool:
+    """A few workers; a worker that fails or hangs is replaced by a new one."""
+
+    def __init__(self, size: int = 2, engine_spec: str = DEFAULT_ENGINE, timeout: float = DEFAULT_TIMEOUT):
+        self.size = size
+        self.engine_spec = engine_spec
+        self.timeout = timeout
+        self._idle: queue.Queue[TTSWorker | None] = queue.Queue()
+        self._closed = False
+        self._restart_guard = threading.Lock()
+        self._last_failed_start = 0.0
+        self.start_error: str | None = None
+        self.voices: list[str] = []
+        starters = [threading.Thread(target=self._add_worker, daemon=True) for _ in range(size)]
+        for t in starters:
+            t.start()
+        for t in starters:
+            t.join()
+
+    def _add_worker(self) -> None:
+        try:
+            worker = TTSWorker(self.engine_spec)
+        except TTSError as error:
+            self.start_error = str(error)
+            with self._restart_guard:
+                self._last_failed_start = time.monotonic()
+            self._idle.put(None)  # a slot that answers with the start error
+            return
+        self.voices = worker.voices
+        self._idle.put(worker)
+
+    def _replace_slot(self) -> None:
+        """Start a worker for a slot in the background; after a failed start, wait a while."""
+        with self._restart_guard:
+            if time.monotonic() - self._last_failed_start < RESTART_BACKOFF:
+                self._idle.put(None)
+                return
+        threading.Thread(target=self._add_worker, daemon=True).start()
+
+    def render(self, text: str, path: str, settings: VoiceSettings) -> None:
+        if self._closed:
+            raise TTSError("the TTS pool is closed")
+        try:
+            worker = self._idle.get(timeout=self.timeout)
+        except queue.Empty:
+            raise TTSError(f"no TTS engine was free within {self.timeout:g} s") from None
+        if worker is None:
+            # The slot's engine could not start: try again, in the background, for later.
+            self._replace_slot()
+            raise TTSError(self.start_error or "the TTS engine is not available")
+        try:
+            worker.render(text, path, settings, self.timeout)
+        except TTSRequestError:
+            self._idle.put(worker)  # the engine is fine; the request was not
+            raise
+        except TTSError:
+            worker.close()  # hung or dead: replace it, in the background
+            self._replace_slot()
+            raise
+        self._idle.put(worker)
+
+    def close(self) -> None:
+        self._closed = True
+        while True:
+            try:
+                worker = self._idle.get_nowait()
+            except queue.Empty:
+                return
+            if worker is not None:
+                worker.close()
+

@@ -1,0 +1,63 @@
+"""Shared fixtures: a real ``breather serve`` process on a free port, stopped by its handle."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).parent
+BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
+
+
+class Sidecar:
+    def __init__(self, cache: Path, *extra: str, env: dict | None = None):
+        self.cache = cache
+        self.args = [BREATHER, "serve", "--port", "0", "--cache", str(cache), *extra]
+        self.env = {**os.environ, "PYTHONPATH": str(HERE), **(env or {})}
+        self.proc: subprocess.Popen | None = None
+        self.port = 0
+
+    def start(self) -> "Sidecar":
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=self.env, text=True)
+        line = self.proc.stdout.readline()
+        match = re.search(r"serving on 127\.0\.0\.1:(\d+)", line)
+        if not match:
+            self.proc.kill()
+            raise RuntimeError(f"breather serve did not start: {line!r} {self.proc.stderr.read()}")
+        self.port = int(match.group(1))
+        return self
+
+    def stop(self) -> int:
+        if self.proc is None:
+            return 0
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        try:
+            code = self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            code = self.proc.wait()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+        self.proc = None
+        return code
+
+
+@pytest.fixture
+def sidecar_factory(tmp_path):
+    started: list[Sidecar] = []
+
+    def make(*extra: str, cache: Path | None = None, env: dict | None = None) -> Sidecar:
+        car = Sidecar(cache or tmp_path / "cache", *extra, env=env).start()
+        started.append(car)
+        return car
+
+    yield make
+    for car in started:
+        car.stop()

@@ -1,0 +1,30 @@
+"""Stand-in TTS engines for tests of the isolation around the real one (unit tests only).
+
+``ScriptedEngine`` writes a short tone for any text, hangs on a text that contains
+"HANG", and raises on one that contains "FAIL". ``BrokenEngine`` cannot start.
+"""
+
+import time
+
+import numpy as np
+import soundfile
+
+
+class ScriptedEngine:
+    def voices(self):
+        return ["fake/one"]
+
+    def render(self, text, path, rate, volume, voice):
+        if "HANG" in text:
+            time.sleep(3600)
+        if "FAIL" in text:
+            raise RuntimeError("scripted failure")
+        rate_hz = 22050
+        tone = 0.5 * np.sin(np.arange(int(0.01 * len(text) * rate_hz)) * 0.1)
+        data = np.concatenate([np.zeros(1000), tone, np.zeros(2000)])
+        soundfile.write(path, data, rate_hz, subtype="PCM_16", format="WAV")
+
+
+class BrokenEngine:
+    def __init__(self):
+        raise OSError("libespeak-ng.so.1: cannot open shared object file")

@@ -1,0 +1,189 @@
+"""Unit tests of the sidecar's parts: the cache, the measurement, the texts, the TTS pool."""
+
+from __future__ import annotations
+
+import os
+import stat
+import threading
+import time
+import zlib
+
+import numpy as np
+import pytest
+import soundfile
+
+from breather.cache import RenderCache, render_key
+from breather.measure import measure
+from breather.speech import SpeechRenderer
+from breather.texts import HeldText, TextError, TextStore, checksum
+from breather.tts import TTSError, TTSPool, VoiceSettings, estimate_duration
+
+
+def write_wav(path, silence_before: int, voiced: int, silence_after: int, rate: int = 22050):
+    tone = 0.5 * np.sin(np.arange(voiced) * 0.3)
+    tone[0] = 0.5  # the first and last voiced samples are loud enough for sure
+    tone[-1] = -0.5
+    soundfile.write(str(path), np.concatenate([np.zeros(silence_before), tone, np.zeros(silence_after)]), rate,
+                    subtype="PCM_16")
+
+
+def test_measure_finds_the_first_and_last_voiced_samples(tmp_path):
+    path = tmp_path / "a.wav"
+    write_wav(path, 1000, 5000, 3000)
+    m = measure(path)
+    assert (m.first_voiced, m.last_voiced, m.frames, m.sample_rate) == (1000, 5999, 9000, 22050)
+    assert m.speech_start == pytest.approx(1000 / 22050) and m.speech_end == pytest.approx(6000 / 22050)
+    assert m.duration == pytest.approx(9000 / 22050)
+
+
+def test_measure_of_silence_and_of_an_empty_file(tmp_path):
+    soundfile.write(str(tmp_path / "s.wav"), np.zeros(100), 22050)
+    soundfile.write(str(tmp_path / "e.wav"), np.zeros(0), 22050)
+    for name in ("s.wav", "e.wav"):
+        m = measure(tmp_path / name)
+        assert m.speech_start == m.speech_end == 0.0
+
+
+def test_cache_is_private_bounded_and_evicts_the_oldest(tmp_path):
+    cache = RenderCache(tmp_path / "c", max_bytes=25_000)
+    assert stat.S_IMODE(os.stat(cache.directory).st_mode) == 0o700
+    keys = [render_key(text=str(i)) for i in range(4)]
+    for i, key in enumerate(keys):
+        temp = cache.temp_path_for(key)
+        temp.write_bytes(b"x" * 10_000)
+        path = cache.commit(key, temp)
+        assert path.parent == cache.directory
+        os.utime(path, ns=(i * 10**9, i * 10**9))  # distinct ages, oldest first
+    present = [cache.lookup(k) is not None for k in keys]
+    assert present == [False, False, True, True]
+
+
+def test_cache_refuses_keys_that_are_not_hashes(tmp_path):
+    cache = RenderCache(tmp_path / "c")
+    for bad in ["../../etc/passwd", "", "A" * 64, "0" * 63]:
+        with pytest.raises(ValueError):
+            cache.path_for(bad)
+
+
+def test_render_keys_depend_on_every_field():
+    base = dict(text="hi", rate=175.0, volume=1.0, voice="", engine="e")
+    keys = {render_key(**base)} | {render_key(**{**base, k: v}) for k, v in
+                                   [("text", "ho"), ("rate", 176.0), ("volume", 0.5), ("voice", "x"), ("engine", "f")]}
+    assert len(keys) == 6
+
+
+def test_texts_join_pieces_in_any_order_and_check_them():
+    store = TextStore()
+    data = "naïve café — 😀 done.".encode()
+    store.add_piece("t", 10, data[10:])
+    store.add_piece("t", 0, data[:10])
+    held = store.finish("t", len(data), checksum(data))
+    assert held.text == data.decode()
+    assert checksum(data) == f"{zlib.adler32(data):08x}"
+    with pytest.raises(TextError) as error:
+        store.finish("t", len(data), checksum(data))  # its pieces were used up
+    assert error.value.code == "incomplete-text"
+    with pytest.raises(TextError) as error:
+        store.get("other")
+    assert error.value.code == "unknown-text"
+
+
+def test_byte_and_character_offsets():
+    held = HeldText("aé😀b".encode())
+    assert [held.byte_offset(i) for i in range(5)] == [0, 1, 3, 7, 8]
+    assert held.char_offset(7) == 3
+    with pytest.raises(TextError):
+        held.char_offset(2)
+
+
+def test_the_store_keeps_the_most_recent_texts():
+    store = TextStore(max_texts=2)
+    for name in "abc":
+        store.add_piece(name, 0, b"x")
+        store.finish(name, 1, checksum(b"x"))
+    store.get("b")
+    store.get("c")
+    with pytest.raises(TextError):
+        store.get("a")
+
+
+def test_voice_settings_are_checked():
+    VoiceSettings().check()
+    for bad in [VoiceSettings(rate=10), VoiceSettings(volume=2), VoiceSettings(voice="a b"), VoiceSettings(voice="x;y")]:
+        with pytest.raises(ValueError):
+            bad.check()
+
+
+def test_estimates_scale_with_syllables_and_rate():
+    assert estimate_duration(10) == pytest.approx(2 * estimate_duration(5))
+    assert estimate_duration(10, 350) == pytest.approx(estimate_duration(10) / 2)
+
+
+@pytest.fixture
+def scripted_pool():
+    pool = TTSPool(2, "fake_engines:ScriptedEngine", timeout=1.0)
+    yield pool
+    pool.close()
+
+
+def test_a_hung_render_is_cut_off_and_its_worker_replaced(scripted_pool, tmp_path):
+    started = time.monotonic()
+    with pytest.raises(TTSError, match="did not answer"):
+        scripted_pool.render("HANG", str(tmp_path / "h.wav"), VoiceSettings())
+    assert time.monotonic() - started < 3
+    for i in range(4):  # both slots serve again, one of them by a new worker
+        scripted_pool.render("fine", str(tmp_path / f"{i}.wav"), VoiceSettings())
+        assert (tmp_path / f"{i}.wav").exists()
+
+
+def test_a_stuck_render_does_not_block_others(scripted_pool, tmp_path):
+    hung = threading.Thread(target=lambda: pytest.raises(TTSError, scripted_pool.render, "HANG",
+                                                         str(tmp_path / "h.wav"), VoiceSettings()))
+    hung.start()
+    time.sleep(0.1)
+    started = time.monotonic()
+    scripted_pool.render("fine", str(tmp_path / "ok.wav"), VoiceSettings())
+    assert time.monotonic() - started < 0.9, "the other worker answered while one hung"
+    hung.join()
+
+
+def test_engine_errors_and_unknown_voices_keep_the_worker(scripted_pool, tmp_path):
+    with pytest.raises(TTSError, match="scripted failure"):
+        scripted_pool.render("FAIL", str(tmp_path / "f.wav"), VoiceSettings())
+    with pytest.raises(TTSError, match="unknown voice"):
+        scripted_pool.render("x", str(tmp_path / "v.wav"), VoiceSettings(voice="nobody"))
+    scripted_pool.render("x", str(tmp_path / "x.wav"), VoiceSettings(voice="fake/one"))
+
+
+def test_concurrent_requests_for_one_text_render_once(tmp_path):
+    pool = TTSPool(2, "fake_engines:ScriptedEngine", timeout=5.0)
+    renderer = SpeechRenderer(RenderCache(tmp_path / "c"), pool)
+    results = []
+    threads = [threading.Thread(target=lambda: results.append(renderer.render("same words", 2, VoiceSettings())))
+               for _ in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    pool.close()
+    assert len({r.path for r in results}) == 1 and all(r.status == "ok" for r in results)
+    assert len(list((tmp_path / "c").iterdir())) == 1, "one file, no temporary left behind"
+
+
+def test_real_tts_renders_are_measured(tmp_path):
+    pool = TTSPool(1)
+    renderer = SpeechRenderer(RenderCache(tmp_path / "c"), pool)
+    try:
+        short = renderer.render("Hello.", 2, VoiceSettings())
+        long = renderer.render("Hello there, I was wondering whether you could help me.", 15, VoiceSettings())
+        slow = renderer.render("Hello there, I was wondering whether you could help me.", 15, VoiceSettings(rate=100))
+        empty = renderer.render(" ", 0, VoiceSettings())
+    finally:
+        pool.close()
+    assert short.status == long.status == slow.status == "ok"
+    assert 0 < short.speech_start < short.speech_end <= short.duration
+    assert long.speech_end - long.speech_start > short.speech_end - short.speech_start
+    assert slow.speech_end - slow.speech_start > 1.4 * (long.speech_end - long.speech_start)
+    assert empty.status == "empty" and empty.path == ""
+    # The estimate used when TTS fails is near what espeak-ng really takes.
+    assert long.speech_end - long.speech_start == pytest.approx(estimate_duration(15), rel=0.35)
