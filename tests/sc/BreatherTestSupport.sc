@@ -1,6 +1,7 @@
 /*
-Helpers for Breather's UnitTests: free ports and private servers that boot with a time
-limit. Lives under tests/, so installing Breather never compiles it.
+Helpers for Breather's UnitTests: free ports, private servers that boot with a time
+limit, characters that are waited for, and speech that is collected. Lives under tests/,
+so installing Breather never compiles it.
 */
 BreatherTestSupport {
 	*freeUdpPort {
@@ -30,5 +31,45 @@ BreatherTestSupport {
 		server.quit({ quit = true; cond.signalAll }, { cond.signalAll });
 		cond.waitFor(limit, { quit or: { server.serverRunning.not } });
 		server.remove;
+	}
+
+	// A character that is ready, or nil after `limit` seconds.
+	*character { |server, name, sidecarPort, params, limit = 40|
+		var cond = CondVar.new, b = Breather(server, name, params, sidecarPort);
+		b.whenReady { cond.signalAll };
+		cond.waitFor(limit, { b.ready or: { b.state == \failed } });
+		^if(b.ready) { b } { b.free; nil }
+	}
+
+	// Say a text and wait until the character is idle again; returns the states it went
+	// through and the breath groups it spoke (as Events).
+	*speak { |b, text, limit = 60|
+		var cond = CondVar.new, states = List.new, groups = List.new, watcher;
+		watcher = { |who, what, arg1|
+			if(what == \state) { states.add(arg1); cond.signalAll };
+			if(what == \group) { groups.add(arg1) };
+		};
+		b.addDependant(watcher);
+		b.say(text);
+		cond.waitFor(limit, { b.speaking.not and: { b.state == \idle } and: { states.notEmpty } });
+		b.removeDependant(watcher);
+		^(states: states.asArray, groups: groups.asArray, finished: b.speaking.not)
+	}
+
+	*joinGroups { |groups|
+		^groups.inject("", { |text, g| text ++ g[\text] })
+	}
+
+	// Node and allocator counts, to compare before and after a character.
+	*counts { |server|
+		var cond = CondVar.new, status;
+		var bus = Bus.audio(server, 1), busIndex = bus.index, buf = server.bufferAllocator.alloc(1);
+		var func = OSCFunc({ |msg| status = msg; cond.signalAll }, '/status.reply', server.addr).oneShot;
+		bus.free;
+		server.bufferAllocator.free(buf);
+		server.sendMsg('/status');
+		cond.waitFor(5, { status.notNil });
+		func.free;
+		^(synths: status !? { status[3] }, groups: status !? { status[4] }, nextBus: busIndex, nextBuffer: buf)
 	}
 }

@@ -1,40 +1,159 @@
 /*
-Tests of the Breather class that need a running server: each test boots a private
-server on a free port and quits it.
+Breather on a real scsynth (a private server on JACK) with the real sidecar: states,
+groups, sync read back from the server, resources, bad calls, several characters.
 */
 TestBreather : UnitTest {
-	var server;
+	classvar server, port;
 
-	setUp {
+	*setUpClass {
 		server = BreatherTestSupport.bootPrivateServer(\breatherTestBreather);
+		port = BreatherTestSupport.freeUdpPort;
 	}
 
-	tearDown {
+	*tearDownClass {
+		BreatherSidecar.forPort(port).free;
 		BreatherTestSupport.quitServer(server);
 	}
 
+	character { |name = \ada, params|
+		var b;
+		if(server.isNil) { this.failed(thisMethod, "the server did not boot"); ^nil };
+		b = BreatherTestSupport.character(server, name, port, params);
+		this.assert(b.notNil, "the character % is ready".format(name));
+		^b
+	}
+
 	test_privateServerBoots {
-		var cond = CondVar.new, reply;
 		this.assert(server.notNil and: { server.serverRunning }, "a private scsynth boots on JACK");
-		if(server.isNil) { ^this };
-		OSCFunc({ |msg| reply = msg; cond.signalAll }, '/status.reply', server.addr).oneShot;
-		server.sendMsg('/status');
-		cond.waitFor(5, { reply.notNil });
-		this.assert(reply.notNil, "the server answers /status");
 		this.assertEquals(server.sampleRate, 48000.0, "the server runs at JACK's rate");
 	}
 
-	test_newHoldsServerAndName {
-		var b = Breather(server, \ada);
-		this.assertEquals(b.server, server, "the Breather keeps its server");
-		this.assertEquals(b.name, \ada, "the Breather keeps its name");
-		this.assertEquals(b.oscPrefix, "/breather/ada", "the name makes the OSC namespace");
+	test_stateSequence {
+		var b = this.character, result;
+		if(b.isNil) { ^this };
+		this.assertEquals(b.state, \idle, "a new character breathes quietly");
+		result = BreatherTestSupport.speak(b, "Hello there, my friend. I was wondering_ whether you could "
+			"help me find the way to the railway station tonight.");
+		this.assert(result[\finished], "it finished speaking");
+		this.assert(result[\groups].size >= 2, "the text took more than one breath (%)".format(result[\groups].size));
+		this.assertEquals(result[\states], ([\inspiration, \expiration] ! result[\groups].size).flat ++ [\idle],
+			"idle, then in and out for each group, then idle: %".format(result[\states]));
+		this.assertEquals(b.holds, 0, "no breath was held");
+		b.free;
 	}
 
-	test_badNamesAreRefused {
-		this.assertException({ Breather(server, "two words") }, Error, "a name with a space is refused");
-		this.assertException({ Breather(server, "") }, Error, "an empty name is refused");
-		this.assertException({ Breather(server, 42) }, Error, "a number is no name");
-		this.assertException({ Breather(42, \ada) }, Error, "a number is no server");
+	test_groupsTileTheText {
+		var b = this.character(\tiler), result;
+		var text = "Le café était calme. Dr. Smith paid $42.50 at 3.14 p.m._ and then he left, "
+			"whistling a tune that nobody knew.\nThe end came quickly";
+		if(b.isNil) { ^this };
+		result = BreatherTestSupport.speak(b, text, 90);
+		this.assert(result[\groups].size >= 3, "several groups (%)".format(result[\groups].size));
+		this.assertEquals(BreatherTestSupport.joinGroups(result[\groups]), text, "joined, the groups are the text");
+		result[\groups].doAdjacentPairs { |a, g| this.assertEquals(g[\start], a[\end], "each group starts where the last ended") };
+		this.assertEquals(result[\groups].first[\start], 0, "from the first byte");
+		this.assertEquals(result[\groups].last[\end], text.size, "to the last");
+		result[\groups].do { |g| this.assert(g[\duration] > 0.2, "group % was measured (% s)".format(g[\spoken].quote, g[\duration])) };
+		b.free;
+	}
+
+	test_speechStartsInTheBlockOfTheExpirationRamp {
+		var b = this.character(\sync), cond = CondVar.new, buf, recorder, data, frames = 48000 * 9;
+		var lung, speech, peak, rampStart, voiced, lastVoiced, rampEnd, group, threshold;
+		if(b.isNil) { ^this };
+		buf = Buffer.alloc(server, frames, 2);
+		server.sync;
+		// Record the lung channel and the speech bus, after the character's nodes.
+		recorder = { RecordBuf.ar([In.ar(b.controlBus.index), In.ar(b.rig.speechBus.index)], buf, loop: 0, doneAction: 2) }
+			.play(server.defaultGroup, addAction: \addToTail);
+		server.sync;
+		b.addDependant({ |who, what, g| if(what == \group) { group = g } });
+		b.say("This sentence is spoken on one breath.");
+		cond.waitFor(12, { b.speaking.not and: { group.notNil } });
+		2.wait;
+		buf.loadToFloatArray(action: { |array| data = array; cond.signalAll });
+		cond.waitFor(20, { data.notNil });
+		this.assert(data.notNil, "the recording came back");
+		if(data.isNil) { b.free; buf.free; ^this };
+		lung = data[0, 2 ..];
+		speech = data[1, 3 ..];
+		// Voiced: at or above -40 dBFS in the file, as the sidecar measures, times the gain.
+		threshold = 0.01 * BreathPlanner.speechAmp(b.params.lowLevel) * 0.999;
+		voiced = speech.detectIndex { |x| x.abs >= threshold };
+		this.assert(voiced.notNil and: { voiced > 24000 }, "the recording holds speech, after an inspiration");
+		if(voiced.isNil or: { voiced <= 24000 }) { b.free; buf.free; ^this };
+		// The top of the inspiration just before the speech, and where the fall begins.
+		peak = (voiced - 24000 .. voiced).maxItem { |i| lung[i] };
+		rampStart = (peak + 1 .. lung.size - 1).detect { |i| lung[i] < lung[i - 1] };
+		"sync: expiration ramp starts at sample %, first voiced sample at % (% samples apart)"
+			.format(rampStart, voiced, voiced - rampStart).postln;
+		this.assertEquals(voiced div: 64, rampStart div: 64, "the first voiced sample is in the control block of the ramp's start");
+		// The ramp reaches the bottom on the last voiced sample, within a control block.
+		lastVoiced = speech.size - 1 - speech.reverse.detectIndex { |x| x.abs >= threshold };
+		rampEnd = (rampStart .. lung.size - 1).detect { |i| lung[i] <= 0 };
+		"sync: ramp ends at %, last voiced sample at %".format(rampEnd, lastVoiced).postln;
+		this.assert((rampEnd - lastVoiced).abs <= 64, "the ramp ends with the speech, within a block");
+		this.assertFloatEquals(lung[peak], group[\volume], "the lung rose to the planned volume", 0.001);
+		b.free;
+		buf.free;
+	}
+
+	test_freeReturnsTheServerToWhereItWas {
+		var before, after, b;
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		before = BreatherTestSupport.counts(server);
+		b = this.character(\counted);
+		if(b.isNil) { ^this };
+		BreatherTestSupport.speak(b, "A short line, to use a buffer or two.");
+		b.free;
+		1.5.wait;  // the server answers /status with what it holds then
+		after = BreatherTestSupport.counts(server);
+		this.assertEquals(after[\synths], before[\synths], "as many synths as before");
+		this.assertEquals(after[\groups], before[\groups], "as many groups as before");
+		this.assertEquals(after[\nextBus], before[\nextBus], "the buses are free again");
+		this.assertEquals(after[\nextBuffer], before[\nextBuffer], "the buffers are free again");
+	}
+
+	test_badCallsAreRefusedAndChangeNothing {
+		var b = this.character(\careful);
+		if(b.isNil) { ^this };
+		this.assertException({ b.say(nil) }, Error, "say(nil) is refused");
+		this.assertException({ b.say(42) }, Error, "say(42) is refused");
+		this.assertException({ b.say(\hello) }, Error, "a Symbol is not a text");
+		this.assertException({ b.set(\noSuchParameter, 1) }, Error, "an unknown parameter is refused");
+		this.assertException({ b.set(\capacityLung, 80, \oops, 1) }, Error, "a bad pair refuses the whole call");
+		this.assertEquals(b.params[\capacityLung], 60, "and nothing changed");
+		b.set(\capacityLung, 900);
+		this.assertEquals(b.params[\capacityLung], 200, "out of range is clipped");
+		this.assertException({ b.addClient(42) }, Error, "a client is a NetAddr");
+		this.assertException({ b.frameRate = -5 }, Error, "a frame rate is positive");
+		this.assertException({ Breather(server, \careful, sidecarPort: port) }, Error, "two characters cannot share a name");
+		this.assertException({ Breather(server, "no spaces") }, Error, "a name is OSC-safe");
+		this.assertException({ Breather(server, \p, 42) }, Error, "params are a BreathParams");
+		this.assert(b.ready and: { b.state == \idle }, "the character is unharmed");
+		b.free;
+		this.assertException({ b.say("too late") }, Error, "a freed character says so");
+	}
+
+	test_severalCharactersShareServerAndSidecar {
+		var ada = this.character(\ada2), bob = this.character(\bob2), cond = CondVar.new, done = 0, texts, results = ();
+		if(ada.isNil or: { bob.isNil }) { ada !? _.free; bob !? _.free; ^this };
+		this.assert(ada.controlBus.index != bob.controlBus.index, "each has its own buses");
+		this.assert(ada.sidecar === bob.sidecar, "they share one sidecar");
+		texts = (ada2: "I am Ada, and I speak first. Then I wait.", bob2: "I am Bob. I speak at the same time as Ada does.");
+		[ada, bob].do { |b|
+			Routine {
+				results[b.name] = BreatherTestSupport.speak(b, texts[b.name]);
+				done = done + 1;
+				cond.signalAll;
+			}.play(SystemClock);
+		};
+		cond.waitFor(60, { done == 2 });
+		[ada, bob].do { |b|
+			this.assertEquals(BreatherTestSupport.joinGroups(results[b.name][\groups]), texts[b.name],
+				"% said all of its own text, and only that".format(b.name));
+		};
+		ada.free;
+		bob.free;
 	}
 }

@@ -12,6 +12,7 @@ import json
 import logging
 import os
 import sys
+import threading
 from typing import NoReturn, Sequence
 
 from breather import __version__, cache, groups, speech, syllables, tts
@@ -204,11 +205,15 @@ def _run_serve(args: argparse.Namespace) -> str:
         renderer.pool.close()
         raise UsageError(f"cannot listen on {args.host}:{args.port}: {error.strerror or error}") from None
     service.stop_on_signals()
+    threading.Thread(target=syllables.count_word, args=("warm",), daemon=True).start()  # load the dictionary now
     if args.parent_pid is not None:
         service.stop_when_parent_exits(args.parent_pid)
     if renderer.pool.start_error:
         print(f"breather: warning: {renderer.pool.start_error}; groups get estimated durations", file=sys.stderr)
-    print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()})", flush=True)
+    try:
+        print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()})", flush=True)
+    except BrokenPipeError:  # nobody reads our output; serve all the same
+        sys.stdout = open(os.devnull, "w")
     service.serve_forever()
     return ""
 

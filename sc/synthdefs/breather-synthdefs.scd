@@ -1,0 +1,49 @@
+// Breather's SynthDefs. Evaluating this file returns them as an Array; Breather adds them
+// to the server, and the offline renderer writes them into its Score. A sound designer can
+// edit this file and run Breather.loadSynthDefs(s) again, live, without recompiling.
+//
+// breatherControl  one per character: writes lung, thorax, abdomen, neck, nostril and mouth
+//                  to a 6-channel audio bus. The lung follows the paper's linear functions:
+//                  a slew limiter climbs to `target` at `up` per second (volumeLung /
+//                  lengthInspiration) and falls at `down` per second (volumeLung /
+//                  lengthSpeech). Thorax, abdomen and neck are the lung scaled to their
+//                  maxima, a full speech breath being 0.2 of vital capacity. Nostril and
+//                  mouth open on a trapezoid during the inspiration; the mouth also follows
+//                  the speech's amplitude.
+// breatherBreath   one inspiration sound: the nose and mouth samples, each at its own
+//                  loudness, under one trapezoid envelope.
+// breatherSpeech   one utterance from the sidecar's WAV, from its first voiced frame.
+// breatherMirror   samples the control bus at `rate` and sends it to the language.
+[
+	SynthDef(\breatherControl, { |out = 0, speechBus = 0, volumeThorax = 0.3, volumeAbdomen = 0.3,
+		neck = 3, flare = 0.18, mouthOpen = 0.42, openAttack = 0.15, openSustain = 0.3,
+		openRelease = 0.15, jaw = 4|
+		var target = \target.ar(0), up = \up.ar(1), down = \down.ar(1);
+		var lung = Slew.ar(target, up, down);
+		var breath = lung / 0.2;
+		var open = EnvGen.ar(Env([0, 1, 1, 0], [openAttack, openSustain, openRelease]), \t_open.tr(0));
+		var speaking = Amplitude.ar(In.ar(speechBus), 0.01, 0.08) * jaw;
+		Out.ar(out, [lung, breath * volumeThorax, breath * volumeAbdomen, breath * neck,
+			open * flare, max(open * mouthOpen, speaking.min(1))]);
+	}),
+
+	SynthDef(\breatherBreath, { |out = 0, noseBuf = 0, mouthBuf = 0, noseAmp = 0.15, mouthAmp = 0.35,
+		attack = 0.15, sustain = 0.3, release = 0.15, offset = 0, pan = 0|
+		var env = EnvGen.ar(Env([0, 1, 1, 0], [attack, sustain, release]), doneAction: Done.freeSelf);
+		var nose = PlayBuf.ar(1, noseBuf, BufRateScale.kr(noseBuf), startPos: offset * BufSampleRate.kr(noseBuf));
+		var mouth = PlayBuf.ar(1, mouthBuf, BufRateScale.kr(mouthBuf), startPos: offset * BufSampleRate.kr(mouthBuf));
+		Out.ar(out, Pan2.ar((nose * noseAmp) + (mouth * mouthAmp), pan) * env);
+	}),
+
+	SynthDef(\breatherSpeech, { |out = 0, speechBus = 0, buf = 0, startPos = 0, amp = 0.7, pan = 0|
+		var sig = PlayBuf.ar(1, buf, BufRateScale.kr(buf), startPos: startPos, doneAction: Done.freeSelf) * amp;
+		Out.ar(out, Pan2.ar(sig, pan));
+		Out.ar(speechBus, sig);
+	}),
+
+	SynthDef(\breatherMirror, { |in = 0, rate = 60|
+		var values = In.ar(in, 6);
+		var tick = Impulse.ar(rate);
+		SendReply.ar(tick, '/breather/frame', values ++ [PulseCount.ar(tick)]);
+	})
+]
