@@ -15,17 +15,19 @@ demo: setup
 	$(VENV)/bin/breather parse examples/passage.txt
 
 test: setup
-	$(VENV)/bin/pytest tests/python
+	tests/harness/with-jack.sh $(VENV)/bin/pytest tests/python
 	tests/harness/with-jack.sh tests/harness/run-sclang-tests.sh
 
 pytest: setup
-	$(VENV)/bin/pytest tests/python
+	tests/harness/with-jack.sh $(VENV)/bin/pytest tests/python
 
 sctest: setup
 	tests/harness/with-jack.sh tests/harness/run-sclang-tests.sh
 
 bench: setup
 	$(VENV)/bin/python tests/bench_parse.py
+	$(VENV)/bin/python tests/bench_sidecar.py
+	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_realtime.py
 
 setup: system $(STAMP)
 

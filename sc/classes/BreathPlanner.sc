@@ -74,7 +74,7 @@ BreathPlanner {
 		var ramp = [0.25, 0.5, 0.25] * length;
 		var messages = [
 			[\n_set, ids[\control], \target, plan[\volumeLung], \up, plan[\volumeLung] / length,
-				\openAttack, ramp[0], \openSustain, ramp[1], \openRelease, ramp[2], \t_open, 1]
+				\openAttack, ramp[0], \openSustain, ramp[1], \openRelease, ramp[2], \t_open, 1, \phase, 1]
 				++ this.controlSettings(low)
 		];
 		if(ids[\breathNode].notNil) {
@@ -97,7 +97,7 @@ BreathPlanner {
 	}
 
 	*expirationMessages { |plan, ids|
-		var messages = [[\n_set, ids[\control], \target, 0, \down, plan[\volumeLung] / plan[\lengthSpeech]]];
+		var messages = [[\n_set, ids[\control], \target, 0, \down, plan[\volumeLung] / plan[\lengthSpeech], \phase, 2]];
 		if(plan[\measured] and: { ids[\speechNode].notNil }) {
 			messages = messages.add([\s_new, \breatherSpeech, ids[\speechNode], 0, ids[\group],
 				\out, ids[\out], \speechBus, ids[\speechBus], \buf, ids[\speechBuf],
@@ -107,7 +107,7 @@ BreathPlanner {
 	}
 
 	*tidalInMessages { |tidal, ids|
-		^[[\n_set, ids[\control], \target, tidal[\volume], \up, tidal[\volume] / tidal[\inspiration]]]
+		^[[\n_set, ids[\control], \target, tidal[\volume], \up, tidal[\volume] / tidal[\inspiration], \phase, 0]]
 	}
 
 	*tidalOutMessages { |tidal, ids|
@@ -116,6 +116,10 @@ BreathPlanner {
 
 	// After a stop: back to rest within half a second.
 	*restMessages { |ids|
-		^[[\n_set, ids[\control], \target, 0, \down, 1]]
+		^[[\n_set, ids[\control], \target, 0, \down, 1, \phase, 0]]
 	}
+
+	*holdMessages { |ids| ^[[\n_set, ids[\control], \phase, 3]] }
+
+	*idleMessages { |ids| ^[[\n_set, ids[\control], \phase, 0]] }
 }

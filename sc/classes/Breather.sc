@@ -129,9 +129,9 @@ Breather {
 		current = nil;
 		this.prDropPrefetch;
 		if(ready and: { rig.control.notNil }) {
-			server.sendBundle(latency, *BreathPlanner.restMessages(rig.ids));
+			this.prSendAt(this.prNow, BreathPlanner.restMessages(rig.ids));
 			this.prStopSpeechNodes;
-			this.prBecomeIdle(SystemClock.seconds);
+			this.prBecomeIdle(this.prNow);
 		};
 	}
 
@@ -178,9 +178,9 @@ Breather {
 		current = nil;
 		this.prDropPrefetch;
 		mirror.free;
-		rig.free;
-		speechBuffers.do(_.free);
-		speechBuffers.clear;
+		// After every bundle already on its way, so that none of them makes a node again.
+		rig.free(this.prDelayFor(this.prNow));
+		this.prFreeSpeechBuffers(this.prNow + latency + 0.1);
 		sidecar.release;
 		all.removeAt(this.class.prKey(server, name));
 		state = \freed;
@@ -196,19 +196,19 @@ Breather {
 		queue.clear;
 		current = nil;
 		this.prDropPrefetch;
-		speechBuffers.do(_.free);
-		speechBuffers.clear;
+		speechBuffers.copy.do { |buf| this.prFreeSpeechBuffer(buf) };  // the nodes are gone already
 		inspiration = nil;
 		breathPending = false;
-		if(ready) { this.prSetState(\idle, SystemClock.seconds) };
+		if(ready) { this.prSetState(\idle, this.prNow) };
 	}
 
 	doOnServerTree {
+		var now = this.prNow;
 		if(freed or: { ready.not }) { ^this };
 		if(rig.controlBus.isNil) { ^this };
-		rig.buildNodes(params.lowLevel, latency);
-		mirror.listen(rig.mirror.nodeID, rig.frameRate, SystemClock.seconds - epoch);
-		this.prBecomeIdle(SystemClock.seconds);
+		rig.buildNodes(params.lowLevel, now, latency);
+		mirror.listen(rig.mirror.nodeID, rig.frameRate, now - epoch);
+		this.prBecomeIdle(now);
 	}
 
 	doOnServerQuit {
@@ -249,20 +249,24 @@ Breather {
 		};
 		this.class.synthDefs.do { |def| def.add };
 		server.sync;
-		why = rig.build(noseSample, mouthSample, params.lowLevel, latency);
-		if(why.notNil) { ^this.prFail(why) };
-		epoch = thisThread.seconds;
-		mirror.busIndex = rig.controlBus.index;
-		mirror.listen(rig.mirror.nodeID, rig.frameRate, 0);
+		// The sidecar first: starting it loads the machine, and the rig's clock starts after.
 		sidecar.ensureRunning({ answered = true; cond.signalAll }, { |msg| why = msg; cond.signalAll });
 		cond.waitFor(25, { answered or: { why.notNil } });
 		if(answered.not) { ^this.prFail(why ? "the sidecar did not answer") };
+		if(freed) { ^this };
+		why = rig.build(noseSample, mouthSample, params.lowLevel, latency);
+		if(why.notNil) { ^this.prFail(why) };
+		epoch = rig.startedAt;  // time zero of the frames and events
+		mirror.busIndex = rig.controlBus.index;
+		mirror.listen(rig.mirror.nodeID, rig.frameRate, 0);
+		// Ready once the server runs the nodes, so that a `free` comes after them.
+		(epoch + latency + 0.05 - Main.elapsedTime).max(0).wait;
 		if(freed) { ^this };
 		ready = true;
 		ServerTree.add(this, server);
 		ServerQuit.add(this, server);
 		CmdPeriod.add(this);
-		this.prBecomeIdle(thisThread.seconds);
+		this.prBecomeIdle(this.prNow);
 		queue.do { |entry| if(entry[\sent].not) { this.prSendText(entry) } };
 		this.prPump;
 		readyActions.do { |func| func.value(this) };
@@ -305,7 +309,7 @@ Breather {
 		if(state == \idle and: { breathPending.not } and: { current.notNil }) {
 			// A breath before speaking, as a person takes before an answer; the lead gives a
 			// first request time to come back, so that this breath is not an estimate.
-			this.prScheduleInspiration(SystemClock.seconds + 0.25);
+			this.prScheduleInspiration(this.prNow + 0.25);
 		};
 	}
 
@@ -341,7 +345,7 @@ Breather {
 			Buffer.read(server, reply[\path], action: { |buf|
 				if(prefetch === p and: { freed.not }) {
 					p[\buffer] = buf;
-					speechBuffers.add(buf);
+					speechBuffers.add(buf);  // freed by prFreeSpeechBuffer, once
 					this.prOnPrefetchReady(p);
 				} { buf.free };
 			});
@@ -373,7 +377,7 @@ Breather {
 	}
 
 	prOnPrefetchReady { |p|
-		var now = SystemClock.seconds, plan;
+		var now = this.prNow, plan;
 		p[\ready] = true;
 		case
 		{ state == \hold } { this.prExpire(now) }
@@ -381,7 +385,7 @@ Breather {
 			// Begun on an estimate: correct the volume before the inspiration ends.
 			plan = BreathPlanner.groupPlan(p[\reply], params.lowLevel, groupIndex);
 			if(now < (inspiration[\end] - 0.02)) {
-				server.sendBundle(latency, *BreathPlanner.adjustMessages(inspiration[\plan],
+				this.prSendAt(now, BreathPlanner.adjustMessages(inspiration[\plan],
 					(lengthInspiration: inspiration[\end] - inspiration[\start], volumeLung: plan[\volumeLung]),
 					now - inspiration[\start], rig.ids));
 				inspiration[\level] = plan[\volumeLung];
@@ -395,7 +399,7 @@ Breather {
 		prefetch = nil;
 		p !? {
 			sidecar.cancel(p[\id]);
-			p[\buffer] !? { |buf| speechBuffers.remove(buf); buf.free };
+			p[\buffer] !? { |buf| this.prFreeSpeechBuffer(buf) };
 		};
 	}
 
@@ -431,7 +435,7 @@ Breather {
 	prSetState { |newState, time|
 		if(state == newState) { ^this };
 		state = newState;
-		mirror.sendEvent("state", [newState, time - (epoch ? time)], latency);
+		mirror.sendEvent("state", [newState, time - (epoch ? time)], this.prDelayFor(time));
 		this.changed(\state, newState, time);
 	}
 
@@ -456,7 +460,7 @@ Breather {
 		};
 		inspiration = (start: time, end: time + plan[\lengthInspiration], plan: plan,
 			level: plan[\volumeLung], estimated: estimated);
-		server.sendBundle(latency, *BreathPlanner.inspirationMessages(plan, low,
+		this.prSendAt(time, BreathPlanner.inspirationMessages(plan, low,
 			rig.ids(breathNode: server.nextNodeID)));
 		this.prSetState(\inspiration, time);
 		this.prAt(inspiration[\end], { |t| this.prExpireOrHold(t) });
@@ -465,6 +469,7 @@ Breather {
 	prExpireOrHold { |time|
 		if(prefetch.notNil and: { prefetch[\ready] }) { ^this.prExpire(time) };
 		holds = holds + 1;
+		this.prSendAt(time, BreathPlanner.holdMessages(rig.ids));
 		this.prSetState(\hold, time);
 		if(prefetch.isNil) { this.prPump };
 	}
@@ -476,7 +481,7 @@ Breather {
 		plan[\volumeLung] = inspiration !? { inspiration[\level] } ? plan[\volumeLung];
 		buf !? { plan[\speechFrame] = (reply[\speechStart] * buf.sampleRate).round.asInteger };
 		ids = rig.ids(speechNode: if(buf.notNil) { server.nextNodeID }, speechBuf: buf !? { buf.bufnum });
-		server.sendBundle(latency, *BreathPlanner.expirationMessages(plan, ids));
+		this.prSendAt(time, BreathPlanner.expirationMessages(plan, ids));
 		inspiration = nil;
 		this.prSetState(\expiration, time);
 		entry[\offset] = reply[\end];
@@ -486,8 +491,7 @@ Breather {
 		buf !? {
 			// Free the buffer once the server has played it to its end.
 			this.prAtAlways(time + latency + (reply[\duration] - reply[\speechStart]) + 0.2, {
-				speechBuffers.remove(buf);
-				buf.free;
+				this.prFreeSpeechBuffer(buf)
 			});
 		};
 		this.prTextDone(entry);
@@ -507,8 +511,27 @@ Breather {
 		history.add(event);
 		if(history.size > 1000) { history.removeAt(0) };
 		mirror.sendEvent("group", [event[\textId], event[\start], event[\end], event[\spoken],
-			event[\time], event[\duration], event[\syllables]], latency);
+			event[\time], event[\duration], event[\syllables]], this.prDelayFor(time));
 		this.changed(\group, event);
+	}
+
+	// Now, for what starts from outside the clock (a call, a reply): a Routine woken by a
+	// CondVar may carry an older logical time than the present.
+	prNow { ^Main.elapsedTime }
+
+	// The delay, from this thread's logical time, of a bundle the server must run at
+	// `time` + latency.
+	prDelayFor { |time| ^time + latency - thisThread.seconds }
+
+	prSendAt { |time, messages| server.sendBundle(this.prDelayFor(time), *messages) }
+
+	prFreeSpeechBuffer { |buf|
+		if(speechBuffers.includes(buf)) { speechBuffers.remove(buf); buf.free };
+	}
+
+	// All of them, at `time`: once the server has let go of them.
+	prFreeSpeechBuffers { |time|
+		speechBuffers.copy.do { |buf| this.prAtAlways(time, { this.prFreeSpeechBuffer(buf) }) };
 	}
 
 	// Not cancelled by a change of state: for freeing what the server holds.
@@ -521,6 +544,7 @@ Breather {
 		generation = generation + 1;
 		inspiration = nil;
 		breathPending = false;
+		rig.control !? { this.prSendAt(time, BreathPlanner.idleMessages(rig.ids)) };
 		this.prSetState(\idle, time);
 		gen = generation;
 		this.prTidal(time + 0.5, gen);
@@ -531,10 +555,10 @@ Breather {
 		var tidal = BreathPlanner.tidalPlan(params.lowLevel);
 		SystemClock.schedAbs(time, {
 			if(gen == generation and: { freed.not } and: { state == \idle }) {
-				server.sendBundle(latency, *BreathPlanner.tidalInMessages(tidal, rig.ids));
+				this.prSendAt(time, BreathPlanner.tidalInMessages(tidal, rig.ids));
 				SystemClock.schedAbs(time + tidal[\inspiration], {
 					if(gen == generation and: { state == \idle }) {
-						server.sendBundle(latency, *BreathPlanner.tidalOutMessages(tidal, rig.ids))
+						this.prSendAt(time + tidal[\inspiration], BreathPlanner.tidalOutMessages(tidal, rig.ids))
 					};
 					nil
 				});
@@ -545,16 +569,15 @@ Breather {
 	}
 
 	prStopSpeechNodes {
-		server.sendBundle(latency, ["/g_freeAll", rig.players.nodeID]);
-		// Free the buffers once the server has let go of them.
-		speechBuffers.do { |buf| this.prAtAlways(SystemClock.seconds + latency + 0.1, { buf.free }) };
-		speechBuffers.clear;
+		var now = this.prNow;
+		this.prSendAt(now, [["/g_freeAll", rig.players.nodeID]]);
+		this.prFreeSpeechBuffers(now + latency + 0.1);
 	}
 
 	prRestartMirror {
-		var old = rig.mirror;
-		rig.buildMirror(latency);
-		server.sendBundle(latency, old.freeMsg);
-		mirror.listen(rig.mirror.nodeID, rig.frameRate, SystemClock.seconds - epoch);
+		var old = rig.mirror, now = this.prNow;
+		rig.buildMirror(now, latency);
+		this.prSendAt(now, [old.freeMsg]);
+		mirror.listen(rig.mirror.nodeID, rig.frameRate, now - epoch);
 	}
 }

@@ -1,16 +1,16 @@
 /*
 BreatherMirror: the control signals and events of one character, sent out as OSC.
 
-The mirror synth samples the 6-channel control bus `rate` times a second and sends each
+The mirror synth samples the 7-channel control bus `rate` times a second and sends each
 frame to the language (SendReply); this forwards it to every client as
 /breather/<name>/frame: a frame counter (int), the time of the frame in seconds since the
-character started (on the server's sample clock), then lung, thorax, abdomen, neck,
-nostril and mouth. Events (state changes, breath groups) go to the clients as bundles
+character started (on the server's sample clock: counter / rate), then lung, thorax,
+abdomen, neck, nostril, mouth and the state (0 idle, 1 inspiration, 2 expiration, 3 hold). Events (state changes, breath groups) go to the clients as bundles
 time-tagged with the moment the server acts on them. A client asks for the schema at
 /breather/<name>/handshake and gets /breather/<name>/handshake/reply.
 */
 BreatherMirror {
-	classvar <valueNames = #[\lung, \thorax, \abdomen, \neck, \nostril, \mouth];
+	classvar <valueNames = #[\lung, \thorax, \abdomen, \neck, \nostril, \mouth, \state];
 	var <name, <server, <clients, frameFunc, handshakeFunc;
 	var <rate = 60, <frames = 0, <lastCounter = 0, counterBase = 0, timeBase = 0, <>busIndex = -1;
 
@@ -45,7 +45,7 @@ BreatherMirror {
 		timeBase = startsAt;
 		frameFunc = OSCFunc({ |msg|
 			var count = msg.last.asInteger;
-			var values = msg[3 .. 8];
+			var values = msg[3 .. 9];
 			lastCounter = counterBase + count;
 			frames = frames + 1;
 			this.send(this.path("frame"), [lastCounter, timeBase + ((count - 1) / rate)] ++ values);

@@ -2,7 +2,7 @@
 BreatherRig: what one character holds on the server.
 
 A group with, in order, a group for the players of breath sounds and speech, the control
-synth that writes the six control signals to a 6-channel audio bus, and the mirror
+synth that writes the six control signals and the state to a 7-channel audio bus, and the mirror
 synth that samples that bus for the language. Also a 1-channel bus that carries the speech
 to the control synth (the mouth follows it) and the nose and mouth breath samples. `build`
 allocates everything and calls back when the server has it; `buildNodes` makes the nodes
@@ -11,7 +11,7 @@ where they were.
 */
 BreatherRig {
 	var <server, <controlBus, <speechBus, <noseBuf, <mouthBuf, <group, <players, <control, <mirror;
-	var <>frameRate = 60, <>out = 0;
+	var <>frameRate = 60, <>out = 0, <startedAt;
 
 	*new { |server| ^super.newCopyArgs(server) }
 
@@ -23,7 +23,7 @@ BreatherRig {
 		[nosePath, mouthPath].do { |path|
 			if(File.exists(path).not) { ^"breath sample % does not exist".format(path) };
 		};
-		controlBus = Bus.audio(server, 6);
+		controlBus = Bus.audio(server, BreatherMirror.valueNames.size);
 		speechBus = Bus.audio(server, 1);
 		noseBuf = Buffer.read(server, nosePath, action: { loaded = loaded + 1; cond.signalAll });
 		mouthBuf = Buffer.read(server, mouthPath, action: { loaded = loaded + 1; cond.signalAll });
@@ -32,17 +32,19 @@ BreatherRig {
 		if(noseBuf.numFrames.isNil or: { mouthBuf.numFrames.isNil }) {
 			this.free; ^"the breath samples could not be read"
 		};
-		this.buildNodes(low, epochLatency);
+		this.buildNodes(low, Main.elapsedTime, epochLatency);
 		server.sync;
 		^nil
 	}
 
-	buildNodes { |low, latency|
+	// The nodes start at `time` + `latency` on the server; `startedAt` keeps `time`.
+	buildNodes { |low, time, latency|
+		startedAt = time;
 		group = Group.basicNew(server);
 		players = Group.basicNew(server);
 		control = Synth.basicNew(\breatherControl, server);
 		mirror = Synth.basicNew(\breatherMirror, server);
-		server.sendBundle(latency,
+		server.sendBundle(time + latency - thisThread.seconds,
 			group.newMsg(server.defaultGroup, \addToTail),
 			players.newMsg(group, \addToTail),
 			control.newMsg(group, [\out, controlBus.index, \speechBus, speechBus.index]
@@ -52,9 +54,9 @@ BreatherRig {
 	}
 
 	// A new mirror synth (after a change of frame rate); the caller frees the old one.
-	buildMirror { |latency|
+	buildMirror { |time, latency|
 		mirror = Synth.basicNew(\breatherMirror, server);
-		server.sendBundle(latency, this.prMirrorMsg);
+		server.sendBundle(time + latency - thisThread.seconds, this.prMirrorMsg);
 	}
 
 	prMirrorMsg { ^mirror.newMsg(group, [\in, controlBus.index, \rate, frameRate], \addToTail) }
@@ -65,14 +67,19 @@ BreatherRig {
 			speechNode: speechNode, speechBuf: speechBuf, breathNode: breathNode)
 	}
 
-	freeNodes {
-		group !? { if(server.serverRunning) { group.free } };
+	// Free the nodes `delay` seconds from now (a bundle), or at once.
+	freeNodes { |delay|
+		group !? { if(server.serverRunning) { server.sendBundle(delay, group.freeMsg) } };
 		group = players = control = mirror = nil;
 	}
 
-	free {
-		this.freeNodes;
-		[noseBuf, mouthBuf].do { |buf| buf !? { buf.free } };
+	free { |delay|
+		var buffers = [noseBuf, mouthBuf].select(_.notNil);
+		this.freeNodes(delay);
+		if(delay.isNil) { buffers.do(_.free) } {
+			// Once the nodes that read them are gone; their numbers stay taken until then.
+			SystemClock.sched(delay + 0.1, { buffers.do(_.free); nil });
+		};
 		[controlBus, speechBus].do { |bus| bus !? { bus.free } };
 		noseBuf = mouthBuf = controlBus = speechBus = nil;
 	}

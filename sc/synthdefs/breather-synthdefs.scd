@@ -2,8 +2,10 @@
 // to the server, and the offline renderer writes them into its Score. A sound designer can
 // edit this file and run Breather.loadSynthDefs(s) again, live, without recompiling.
 //
-// breatherControl  one per character: writes lung, thorax, abdomen, neck, nostril and mouth
-//                  to a 6-channel audio bus. The lung follows the paper's linear functions:
+// breatherControl  one per character: writes lung, thorax, abdomen, neck, nostril, mouth and
+//                  the state (0 idle, 1 inspiration, 2 expiration, 3 hold) to a 7-channel
+//                  audio bus; the state comes in the same bundles as the ramps, so frames
+//                  carry it in step with the values. The lung follows the paper's linear functions:
 //                  a slew limiter climbs to `target` at `up` per second (volumeLung /
 //                  lengthInspiration) and falls at `down` per second (volumeLung /
 //                  lengthSpeech). Thorax, abdomen and neck are the lung scaled to their
@@ -24,7 +26,7 @@
 		var open = EnvGen.ar(Env([0, 1, 1, 0], [openAttack, openSustain, openRelease]), \t_open.tr(0));
 		var speaking = Amplitude.ar(In.ar(speechBus), 0.01, 0.08) * jaw;
 		Out.ar(out, [lung, breath * volumeThorax, breath * volumeAbdomen, breath * neck,
-			open * flare, max(open * mouthOpen, speaking.min(1))]);
+			open * flare, max(open * mouthOpen, speaking.min(1)), \phase.ar(0)]);
 	}),
 
 	SynthDef(\breatherBreath, { |out = 0, noseBuf = 0, mouthBuf = 0, noseAmp = 0.15, mouthAmp = 0.35,
@@ -42,7 +44,7 @@
 	}),
 
 	SynthDef(\breatherMirror, { |in = 0, rate = 60|
-		var values = In.ar(in, 6);
+		var values = In.ar(in, 7);
 		var tick = Impulse.ar(rate);
 		SendReply.ar(tick, '/breather/frame', values ++ [PulseCount.ar(tick)]);
 	})

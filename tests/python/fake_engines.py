@@ -28,3 +28,14 @@ class ScriptedEngine:
 class BrokenEngine:
     def __init__(self):
         raise OSError("libespeak-ng.so.1: cannot open shared object file")
+
+
+class SlowEngine(ScriptedEngine):
+    """Takes 1.2 s for every render, as a slow TTS would: the character must hold its breath."""
+
+    def render(self, text, path, rate, volume, voice):
+        time.sleep(1.2)
+        rate_hz = 22050
+        tone = 0.5 * np.sin(np.arange(int(0.06 * len(text) * rate_hz)) * 0.1)
+        data = np.concatenate([np.zeros(500), tone, np.zeros(500)])
+        soundfile.write(path, data, rate_hz, subtype="PCM_16", format="WAV")

@@ -101,6 +101,7 @@ TestBreather : UnitTest {
 	test_freeReturnsTheServerToWhereItWas {
 		var before, after, b;
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		1.5.wait;  // what earlier tests freed is gone from the server by now
 		before = BreatherTestSupport.counts(server);
 		b = this.character(\counted);
 		if(b.isNil) { ^this };

@@ -1,0 +1,93 @@
+/*
+Breather when things go wrong: a sidecar killed mid-text, a sidecar too slow for the
+inspiration, Cmd-. while speaking.
+*/
+TestBreatherLifecycle : UnitTest {
+	classvar server;
+
+	*setUpClass { server = BreatherTestSupport.bootPrivateServer(\breatherTestLifecycle) }
+
+	*tearDownClass { BreatherTestSupport.quitServer(server) }
+
+	test_sidecarKilledMidTextResumesAtTheRightWord {
+		var port = BreatherTestSupport.freeUdpPort, b, sidecar, cond = CondVar.new, groups = List.new, killed = false;
+		var text = "One morning the baker opened his shop. The street was empty_ and the bread was warm. "
+			"A cat walked past the window. It stopped, looked in, and walked on. Then a girl came in "
+			"and asked for two rolls. He gave her three. She laughed and ran out into the rain.";
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		b = BreatherTestSupport.character(server, \survivor, port, BreathParams(\lengthUtterance, 7));
+		this.assert(b.notNil, "the character is ready");
+		if(b.isNil) { ^this };
+		sidecar = b.sidecar;
+		this.assert(sidecar.pid.notNil, "the character started its own sidecar");
+		b.addDependant({ |who, what, g|
+			if(what == \group) {
+				groups.add(g);
+				if(groups.size == 2 and: { killed.not }) {
+					killed = true;
+					("kill -9" + sidecar.pid).unixCmd(postOutput: false);
+				};
+			};
+			cond.signalAll;
+		});
+		b.say(text);
+		cond.waitFor(120, { b.speaking.not and: { b.state == \idle } and: { groups.notEmpty } });
+		this.assert(killed, "the sidecar was killed mid-text");
+		this.assert(sidecar.restarts >= 1, "and started again (% restarts)".format(sidecar.restarts));
+		this.assertEquals(BreatherTestSupport.joinGroups(groups), text, "no word was lost or spoken twice");
+		"recovery: % groups, % held breaths, % late".format(groups.size, b.holds, b.lateGroups).postln;
+		b.free;
+		sidecar.free;
+	}
+
+	test_aSlowSidecarMakesTheCharacterHoldItsBreath {
+		var port = BreatherTestSupport.freeUdpPort, b, result;
+		var pythonPath = "BREATHER_TESTS_DIR".getenv +/+ "../python";
+		var cache = Platform.defaultTempDir +/+ "breather-slow-%".format(port);
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		"PYTHONPATH".setenv(pythonPath);
+		// A cache of its own, so that every render is slow.
+		BreatherSidecar.extraArgs = "--tts-engine fake_engines:SlowEngine --cache %"
+			.format(cache.shellQuote);
+		b = BreatherTestSupport.character(server, \slow, port, BreathParams(\lengthUtterance, 6));
+		BreatherSidecar.extraArgs = "";
+		this.assert(b.notNil, "the character is ready");
+		if(b.isNil) { ^this };
+		result = BreatherTestSupport.speak(b, "Slow answers come late. The second one is asked for in time, while the first is spoken.", 60);
+		this.assert(result[\states].includes(\hold), "it held its breath: %".format(result[\states]));
+		this.assert(b.holds >= 1, "and counted it (% holds)".format(b.holds));
+		this.assert(b.lateGroups >= 1, "the first inspiration began on an estimate (% late)".format(b.lateGroups));
+		this.assert(result[\groups].size >= 2, "the text took several breaths");
+		this.assert(b.lateGroups < result[\groups].size, "later groups were fetched in time (% late of %: %)"
+			.format(b.lateGroups, result[\groups].size, result[\groups].collect { |g| [g[\spoken], g[\duration]] }));
+		this.assertEquals(BreatherTestSupport.joinGroups(result[\groups]),
+			"Slow answers come late. The second one is asked for in time, while the first is spoken.", "all was said");
+		b.free;
+		b.sidecar.free;
+		("rm -rf" + cache.shellQuote).unixCmd(postOutput: false);
+	}
+
+	test_cmdPeriodRebuildsTheCharacter {
+		var port = BreatherTestSupport.freeUdpPort, b, cond = CondVar.new, result, frames = 0, watcher;
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		b = BreatherTestSupport.character(server, \sturdy, port);
+		this.assert(b.notNil, "the character is ready");
+		if(b.isNil) { ^this };
+		b.say("This will be cut short by Cmd-period, as a performer would do it.");
+		cond.waitFor(1.5);
+		CmdPeriod.run;
+		cond.waitFor(1.5);
+		this.assertEquals(b.state, \idle, "after Cmd-. it breathes quietly");
+		this.assert(b.speaking.not, "and has nothing left to say");
+		this.assert(b.rig.control.notNil and: { b.rig.group.notNil }, "its nodes were built again");
+		watcher = { |who, what| if(what == \frame) { frames = frames + 1 } };
+		b.mirror.addDependant(watcher);
+		cond.waitFor(1);
+		b.mirror.removeDependant(watcher);
+		this.assert(frames > 30, "the mirror runs again (% frames in 1 s)".format(frames));
+		result = BreatherTestSupport.speak(b, "And now it speaks again.");
+		this.assertEquals(BreatherTestSupport.joinGroups(result[\groups]), "And now it speaks again.", "it speaks again");
+		b.free;
+		b.sidecar.free;
+	}
+}
