@@ -20,7 +20,7 @@ Routine {
 	2.wait;  // quiet breathing first, and time for a handshake
 	b.say(text);
 	b.addDependant({ cond.signalAll });
-	cond.waitFor(120, { b.speaking.not and: { b.state == \idle } });
+	cond.waitFor(("BREATHER_LIMIT".getenv ? "120").asFloat, { b.speaking.not and: { b.state == \idle } });
 	2.wait;
 	"E2E DONE groups % holds % late %".format(b.groupsSpoken, b.holds, b.lateGroups).postln;
 	b.free;

@@ -5,73 +5,24 @@ Needs a JACK server: ``make test`` runs pytest inside tests/harness/with-jack.sh
 
 from __future__ import annotations
 
-import socket
-import threading
-import time
-from pathlib import Path
-
 import pytest
-from pythonosc.osc_message_builder import OscMessageBuilder
-from pythonosc.osc_packet import OscPacket
 
-from sclang import ROOT, start_sclang
+from sclang import run_mirrored
 
 TEXT = ("The lighthouse keeper woke before dawn, as he always did. He climbed the narrow stairs_ "
         "and wiped the lenses. Then he made a pot of coffee and sat by the window.")
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def mirrored():
     """Run the character once; collect every message it mirrors, with arrival times."""
-    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    client.bind(("127.0.0.1", 0))
-    client.settimeout(0.2)
-    env = {"BREATHER_SERVER_PORT": str(free_port()), "BREATHER_SIDECAR_PORT": str(free_port()),
-           "BREATHER_CLIENT_PORT": str(client.getsockname()[1]), "BREATHER_TEXT": TEXT}
-    proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "mirror.scd", env)
-    lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
-    reader.start()
-    received: list[tuple[float, str, list]] = []
-    handshake = None
-    deadline = time.monotonic() + 150
-    asked = False
-    while proc.poll() is None and time.monotonic() < deadline:
-        if not asked and any("E2E LANGPORT" in line for line in lines):
-            lang_port = int(next(line for line in lines if "E2E LANGPORT" in line).split()[-1])
-            ask = OscMessageBuilder("/breather/e2e/handshake")
-            ask.add_arg(client.getsockname()[1], "i")
-            client.sendto(ask.build().dgram, ("127.0.0.1", lang_port))
-            asked = True
-        try:
-            data, _ = client.recvfrom(65536)
-        except socket.timeout:
-            continue
-        for timed in OscPacket(data).messages:
-            m = timed.message
-            if m.address.endswith("/handshake/reply"):
-                handshake = m.params
-            else:
-                received.append((time.monotonic(), m.address, list(m.params)))
-    if proc.poll() is None:
-        proc.kill()
-    proc.wait()
-    reader.join(5)
-    client.close()
-    tmp.cleanup()
-    output = "".join(lines)
+    received, handshake, output = run_mirrored(TEXT)
     assert "E2E DONE" in output, output[-3000:]
     return received, handshake, output
 
 
 def frames_of(received):
-    return [(arrived, p) for arrived, address, p in received if address == "/breather/e2e/frame"]
+    return [(arrived, p) for arrived, address, p in received if address.endswith("/frame")]
 
 
 def test_the_handshake_gives_the_schema(mirrored):

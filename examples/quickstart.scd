@@ -1,0 +1,36 @@
+// Breather quickstart: evaluate the blocks one by one in the SuperCollider IDE.
+// Needs the class library: add this project's sc/ folder to the include paths
+// (LanguageConfig.addIncludePath("/path/to/breather/sc"); then recompile) and run
+// `make demo` or `make test` once, so that .venv holds the sidecar.
+
+// 1. A character. It boots the server if needed, starts the sidecar, and breathes quietly.
+b = Breather(s, \ada);
+
+// 2. Speak. It breathes in before each breath group, at a pause where it can.
+b.say("Hello there. I was wondering_ whether you could help me. I seem to have lost my way.");
+b.state;        // \idle, \inspiration, \expiration or \hold
+
+// 3. Mood, age and health through a few parameters (from the next breath group on).
+// Calm: deep, slow, through the nose.
+b.set(\capacityLung, 120, \mouthVsNose, 0.8, \prosodyRate, 0.85);
+b.say("When I am calm, I breathe slowly and deeply, and I can say a great deal on one breath.");
+// Anxious: shallow, quick, through the mouth, and audible.
+b.set(\capacityLung, 35, \mouthVsNose, 0.1, \amplitudeBreathingSound, 0.9, \prosodyRate, 1.3);
+b.say("But when I am anxious, I breathe fast and shallow, and I need air far more often than usual.");
+// Pin a low-level value by hand: a long, slow inspiration.
+b.set(\lengthInspiration, 1.2);
+
+// 4. Mirror the signals to an animation client (try examples/mirror_client.py).
+b.addClient(NetAddr("127.0.0.1", 9000));
+
+// 5. See the lung, thorax and abdomen while it speaks.
+b.say("Watch my chest rise before I speak, and fall while I talk.");
+{ In.ar(b.controlBus.index, 3) }.plot(6);
+
+// 6. Several characters share the server and the sidecar.
+c = Breather(s, \bob);
+c.say("And I am Bob. I breathe on my own.");
+
+// 7. Stop and free. free gives back every node, bus and buffer.
+b.stop;
+b.free; c.free;
