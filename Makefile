@@ -11,8 +11,11 @@ SYSTEM_COMMANDS := sclang scsynth jackd jack_lsp espeak-ng oscsend
 
 .PHONY: demo test pytest sctest bench setup system clean
 
+# make demo [TEXT="..."] [TEXT_FILE=path]: speaks through the sound card (JACK or PipeWire's
+# JACK), or through JACK's dummy driver when there is none, and records the take into out/.
 demo: setup
-	$(VENV)/bin/breather parse examples/passage.txt
+	tests/harness/with-jack.sh $(VENV)/bin/breather demo --out out \
+		$(if $(TEXT),--text "$(TEXT)",$(if $(TEXT_FILE),--text-file "$(TEXT_FILE)",))
 
 test: setup
 	tests/harness/with-jack.sh $(VENV)/bin/pytest tests/python
@@ -27,6 +30,7 @@ sctest: setup
 bench: setup
 	$(VENV)/bin/python tests/bench_parse.py
 	$(VENV)/bin/python tests/bench_sidecar.py
+	$(VENV)/bin/python tests/bench_render.py
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_realtime.py
 
 setup: system $(STAMP)

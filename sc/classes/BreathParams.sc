@@ -17,7 +17,7 @@ inspiration, breath groups of about 3.7 s, near the 3.84 s mean of read and spon
 speech.
 */
 BreathParams {
-	classvar <specs, <abstractKeys, <lowLevelKeys, <extraKeys, <units;
+	classvar <specs, <abstractKeys, <lowLevelKeys, <extraKeys, <units, <presets;
 	var values, pins;
 
 	*initClass {
@@ -61,6 +61,38 @@ BreathParams {
 			\amplitudeMouthOpen, \volumeAbdomen, \volumeThorax, \lengthUtterance,
 			\lengthInspiration, \urgencyLimit];
 		extraKeys = [\tidalRate, \tidalVolume];
+		// Mood, age and health, after physiology.md: calm breathing is long and deep, anxious
+		// breathing fast and shallow; older speakers say less on a breath; people with asthma
+		// inspire more slowly and more often; louder speech starts from higher volumes.
+		presets = IdentityDictionary[
+			\neutral -> [],
+			\calm -> [\capacityLung, 110, \mouthVsNose, 0.8, \prosodyRate, 0.9, \amplitudeBreathingSound, 0.35, \tidalRate, 10],
+			\anxious -> [\capacityLung, 35, \mouthVsNose, 0.1, \prosodyRate, 1.25, \amplitudeBreathingSound, 0.85,
+				\openingInspirationChannels, 0.9, \tidalRate, 22],
+			\elderly -> [\capacityLung, 45, \normSyllables, 1.4, \prosodyRate, 0.85, \amplitudeBreathingSound, 0.6],
+			\asthmatic -> [\capacityLung, 40, \lengthInspiration, 1.0, \amplitudeBreathingSound, 0.8, \tidalRate, 20],
+			\loud -> [\speakingLoudness, 2.5, \capacityLung, 80, \amplitudeBreathingSound, 0.7]
+		];
+	}
+
+	// Parameters from a preset (a name in `presets`), then pairs on top of it.
+	*preset { |name ... pairs|
+		var preset = presets[name.asSymbol];
+		if(preset.isNil) {
+			Error("BreathParams: unknown preset %; known: %".format(name.asCompileString, presets.keys.asArray.sort)).throw
+		};
+		^this.new(*preset).set(*pairs)
+	}
+
+	// As set, but a value out of its range is an Error, not clipped: for pipelines.
+	*checkStrictly { |... pairs|
+		pairs.pairsDo { |key, value|
+			var spec = specs[key.asSymbol];
+			if(spec.isNil) { Error("BreathParams: unknown parameter %; known: %".format(key.asCompileString, this.keys)).throw };
+			if(value.isNumber.not or: { value.isNaN } or: { value < spec.minval } or: { value > spec.maxval }) {
+				Error("BreathParams: % = % is outside %..%".format(key, value, spec.minval, spec.maxval)).throw
+			};
+		};
 	}
 
 	*new { |... pairs|

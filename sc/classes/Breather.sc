@@ -25,7 +25,7 @@ Breather {
 	var <server, <name, <params, <sidecar, <rig, <mirror;
 	var <state = \starting, <ready = false, <failure, readyActions, <freed = false;
 	var queue, current, prefetch, inspiration, breathPending = false, generation = 0, textCounter = 0, groupIndex = 0;
-	var <holds = 0, <lateGroups = 0, <groupsSpoken = 0, <history, epoch, speechBuffers;
+	var <holds = 0, <lateGroups = 0, <groupsSpoken = 0, <history, <epoch, speechBuffers;
 	var <>latency, <>noseSample, <>mouthSample, <>voice = "", <>markers = "", <>lang = "";
 
 	*initClass { all = IdentityDictionary.new }
@@ -479,6 +479,7 @@ Breather {
 		var plan = BreathPlanner.groupPlan(reply, low, groupIndex), entry = p[\entry], ends, ids;
 		prefetch = nil;
 		plan[\volumeLung] = inspiration !? { inspiration[\level] } ? plan[\volumeLung];
+		plan[\inspirationStart] = inspiration !? { inspiration[\start] } ? time;
 		buf !? { plan[\speechFrame] = (reply[\speechStart] * buf.sampleRate).round.asInteger };
 		ids = rig.ids(speechNode: if(buf.notNil) { server.nextNodeID }, speechBuf: buf !? { buf.bufnum });
 		this.prSendAt(time, BreathPlanner.expirationMessages(plan, ids));
@@ -507,7 +508,8 @@ Breather {
 	prRecordGroup { |entry, reply, time, plan|
 		var event = (textId: entry[\id], start: reply[\start], end: reply[\end], text: entry[\string].copyRange(reply[\start], reply[\end] - 1),
 			spoken: reply[\spoken], syllables: reply[\syllables], break: reply[\break],
-			time: time - epoch, duration: plan[\lengthSpeech], volume: plan[\volumeLung], status: reply[\status]);
+			time: time - epoch, duration: plan[\lengthSpeech], volume: plan[\volumeLung], status: reply[\status],
+			inspiration: plan[\inspirationStart] - epoch);
 		history.add(event);
 		if(history.size > 1000) { history.removeAt(0) };
 		mirror.sendEvent("group", [event[\textId], event[\start], event[\end], event[\spoken],

@@ -49,7 +49,7 @@ BreatherMirror {
 			lastCounter = counterBase + count;
 			frames = frames + 1;
 			this.send(this.path("frame"), [lastCounter, timeBase + ((count - 1) / rate)] ++ values);
-			this.changed(\frame, lastCounter, values);
+			this.changed(\frame, lastCounter, timeBase + ((count - 1) / rate), values);
 		}, '/breather/frame', server.addr, argTemplate: [nodeID]).fix;
 	}
 

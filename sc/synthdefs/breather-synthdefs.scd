@@ -16,6 +16,7 @@
 //                  loudness, under one trapezoid envelope.
 // breatherSpeech   one utterance from the sidecar's WAV, from its first voiced frame.
 // breatherMirror   samples the control bus at `rate` and sends it to the language.
+// breatherStem     (offline) copies the speech to its own output channel.
 [
 	SynthDef(\breatherControl, { |out = 0, speechBus = 0, volumeThorax = 0.3, volumeAbdomen = 0.3,
 		neck = 3, flare = 0.18, mouthOpen = 0.42, openAttack = 0.15, openSustain = 0.3,
@@ -42,6 +43,12 @@
 		Out.ar(out, Pan2.ar(sig, pan));
 		Out.ar(speechBus, sig);
 	}),
+
+	// The demo's recorder: the first two outputs to a file.
+	SynthDef(\breatherRecord, { |buf = 0| DiskOut.ar(buf, In.ar(0, 2)) }),
+
+	// Offline only: the speech alone, as a stem of the render.
+	SynthDef(\breatherStem, { |in = 0, out = 0| Out.ar(out, In.ar(in)) }),
 
 	SynthDef(\breatherMirror, { |in = 0, rate = 60|
 		var values = In.ar(in, 7);

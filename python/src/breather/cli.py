@@ -13,14 +13,19 @@ import logging
 import os
 import sys
 import threading
+from pathlib import Path
 from typing import NoReturn, Sequence
 
-from breather import __version__, cache, groups, speech, syllables, tts
+from breather import __version__, cache, groups, speech, syllables, takes, tts
 from breather.service import SidecarService
 
 
 class UsageError(Exception):
     """Bad input from the command line; the message is shown as it is."""
+
+    def __init__(self, message: str, status: int = 2):
+        super().__init__(message)
+        self.status = status
 
 
 class _Parser(argparse.ArgumentParser):
@@ -95,7 +100,34 @@ def build_parser() -> argparse.ArgumentParser:
                        help="exit when this process (the sclang that started us) is gone")
     serve.add_argument("--tts-workers", type=_count, default=2, metavar="N", help="TTS processes (default 2)")
     _cache_options(serve)
+
+    render = commands.add_parser("render", help="render a text offline (NRT) into four files")
+    render.add_argument("file", metavar="FILE", help="the text (UTF-8)")
+    render.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    render.add_argument("--preset", default="neutral", metavar="NAME",
+                        help="neutral, calm, anxious, elderly, asthmatic or loud (default neutral)")
+    render.add_argument("--set", action="append", default=[], type=_setting, metavar="name=value",
+                        help="a BreathParams value, e.g. capacityLung=80 (repeatable)")
+    render.add_argument("--stems", action="store_true", help="also keep NAME-stems.wav (sound, controls, speech)")
+
+    demo = commands.add_parser("demo", help="play a text in real time and record the take")
+    demo.add_argument("--text", default=None, help="what to say (default: examples/passage.txt)")
+    demo.add_argument("--text-file", default=None, metavar="FILE", help="a file to say")
+    demo.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
     return parser
+
+
+def _setting(value: str) -> tuple[str, float]:
+    name, sep, number = value.partition("=")
+    if not sep or not name.strip().isidentifier():
+        raise argparse.ArgumentTypeError(f"{value!r} is not name=value")
+    try:
+        parsed = float(number)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name}: {number!r} is not a number") from None
+    if parsed != parsed or parsed in (float("inf"), float("-inf")):
+        raise argparse.ArgumentTypeError(f"{name}: {number!r} is not a finite number")
+    return name.strip(), parsed
 
 
 def _port(value: str) -> int:
@@ -218,15 +250,44 @@ def _run_serve(args: argparse.Namespace) -> str:
     return ""
 
 
+def _run_render(args: argparse.Namespace) -> str:
+    text = _read_text(args.file)
+    if not text.strip():
+        raise UsageError(f"{args.file} has nothing to say")
+    name = os.path.splitext(os.path.basename(args.file))[0] or "take"
+    try:
+        files = takes.render(text, name, Path(args.out), args.preset, args.set, args.stems)
+    except takes.TakeError as error:
+        raise UsageError(str(error), error.status) from None
+    return "".join(f"{path}\n" for path in files)
+
+
+def _run_demo(args: argparse.Namespace) -> str:
+    if args.text is not None and args.text_file is not None:
+        raise UsageError("give --text or --text-file, not both")
+    if args.text is not None:
+        text = args.text
+    else:
+        text = _read_text(args.text_file or str(takes.SC_DIR.parent / "examples" / "passage.txt"))
+    if not text.strip():
+        raise UsageError("there is nothing to say")
+    try:
+        files = takes.demo(text, Path(args.out))
+    except takes.TakeError as error:
+        raise UsageError(str(error), error.status) from None
+    return "".join(f"{path}\n" for path in files)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="breather: %(message)s")
     parser = build_parser()
-    commands = {"syllables": _run_syllables, "parse": _run_parse, "measure": _run_measure, "serve": _run_serve}
+    commands = {"syllables": _run_syllables, "parse": _run_parse, "measure": _run_measure, "serve": _run_serve,
+                "render": _run_render, "demo": _run_demo}
     try:
         args = parser.parse_args(argv)
         output = commands[args.command](args)
     except UsageError as error:
         print(f"breather: {error}", file=sys.stderr)
-        return 2
+        return error.status
     sys.stdout.write(output)
     return 0

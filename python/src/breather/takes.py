@@ -1,0 +1,127 @@
+"""Takes from the shell: an offline render (NRT) or the real-time demo, run through sclang.
+
+Both run a script from ``sc/scripts`` headless (``QT_QPA_PLATFORM=offscreen``, a language
+configuration made for the run, so nothing is installed into the user's SuperCollider),
+inside ``timeout``, in a work folder inside the output folder. Only when everything worked
+are the four files moved into place: a failed run leaves no partial files.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import tempfile
+from pathlib import Path
+
+import soundfile
+
+from breather import report
+
+SC_DIR = Path(os.environ.get("BREATHER_SC_DIR", Path(__file__).resolve().parents[3] / "sc"))
+
+
+class TakeError(Exception):
+    """A take could not be made; ``status`` is the exit status to give (2: bad input)."""
+
+    def __init__(self, message: str, status: int = 1):
+        super().__init__(message)
+        self.status = status
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def run_sclang(script: str, env: dict[str, str], work: Path, limit: float) -> str:
+    config = work / "sclang_conf.yaml"
+    config.write_text(f"includePaths:\n    - {SC_DIR}\nexcludePaths: []\npostInlineWarnings: false\n")
+    full_env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "BREATHER_WORK": str(work), **env}
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        full_env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"
+    if shutil.which("sclang") is None:
+        raise TakeError("sclang is not installed (make setup installs supercollider-language)")
+    try:
+        result = subprocess.run(["timeout", "--kill-after=5", str(int(limit)), "sclang", "-l", str(config),
+                                 str(SC_DIR / "scripts" / script)], env=full_env, stdin=subprocess.DEVNULL,
+                                capture_output=True, text=True, errors="replace")
+    except OSError as error:
+        raise TakeError(f"could not run sclang: {error}") from None
+    output = result.stdout + result.stderr
+    failed = re.search(r"BREATHER-ERROR (.*)", output)
+    if failed:
+        raise TakeError(failed.group(1).strip(), 2 if result.returncode == 2 else 1)
+    if result.returncode == 124:
+        raise TakeError(f"sclang did not finish within {int(limit)} s")
+    if "Library has not been compiled successfully" in output:
+        raise TakeError("the Breather class library did not compile")
+    if result.returncode != 0:
+        raise TakeError(f"sclang failed (status {result.returncode}): {output.strip().splitlines()[-1:] or ''}")
+    return output
+
+
+def check_output_dir(out: Path) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".breather-check-"):
+            pass
+    except OSError as error:
+        raise TakeError(f"cannot write to {out}: {error.strerror or error}", 2) from None
+
+
+def _move_into_place(work: Path, out: Path, paths: list[Path]) -> list[Path]:
+    placed = []
+    for path in paths:
+        target = out / path.name
+        os.replace(path, target)
+        placed.append(target)
+    return placed
+
+
+def render(text: str, name: str, out: Path, preset: str, settings: list[tuple[str, float]],
+           stems: bool = False, sidecar_port: int | None = None) -> list[Path]:
+    """Render `text` offline into out/NAME.wav, -frames.csv, -breaths.json and .png."""
+    check_output_dir(out)
+    work = Path(tempfile.mkdtemp(dir=out, prefix=f".{name}-render-"))
+    try:
+        env = {"BREATHER_TEXT_FILE": str(work / "text.txt"), "BREATHER_PRESET": preset,
+               "BREATHER_SET": ";".join(f"{k}={v!r}" for k, v in settings),
+               "BREATHER_SIDECAR_PORT": str(sidecar_port or free_port())}
+        (work / "text.txt").write_bytes(text.encode("utf-8"))
+        run_sclang("render.scd", env, work, limit=600 + len(text) / 20)
+        take = report.take_from_stems(name, text, work / "stems.wav", work / "timeline.tsv")
+        files = report.write_take(work, take)
+        if stems:
+            os.replace(work / "stems.wav", work / f"{name}-stems.wav")
+            files.append(work / f"{name}-stems.wav")
+        return _move_into_place(work, out, files)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def demo(text: str, out: Path, name: str = "demo") -> list[Path]:
+    """Play `text` in real time through JACK and record the take into out/demo.*."""
+    check_output_dir(out)
+    work = Path(tempfile.mkdtemp(dir=out, prefix=f".{name}-demo-"))
+    try:
+        env = {"BREATHER_TEXT_FILE": str(work / "text.txt"), "BREATHER_SERVER_PORT": str(free_port()),
+               "BREATHER_SIDECAR_PORT": str(free_port())}
+        (work / "text.txt").write_bytes(text.encode("utf-8"))
+        output = run_sclang("demo.scd", env, work, limit=120 + len(text) * 0.3)
+        audio, rate = soundfile.read(str(work / "demo.wav"), dtype="float32", always_2d=True)
+        frames_text = (work / "demo-frames.csv").read_text()
+        take = report.Take(name, audio, rate, report.read_frames_csv(work / "demo-frames.csv"),
+                           report.breaths(text, report.read_timeline(work / "timeline.tsv")))
+        (work / "demo-frames.csv").unlink()
+        (work / "demo.wav").unlink()
+        files = report.write_take(work, take, frames_text)
+        summary = re.search(r"DEMO-OK (.*)", output)
+        if summary:
+            print(f"breather: {summary.group(1)}")
+        return _move_into_place(work, out, files)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)

@@ -1,0 +1,152 @@
+/*
+BreatherRender: a take rendered offline, through NRT (Score.recordNRT): no audio device,
+no JACK.
+
+It asks the sidecar for every breath group of the text in turn, plans them with the same
+BreathPlanner as the real-time Breather, and writes one Score. The timeline is the one the
+real-time player would follow from its first inspiration, with each event moved to the
+nearest control block (the server acts on commands at block starts), so the take is
+exact: speech starts on the first sample of its expiration. The Score renders "stems": a
+float WAV with the sound (2 channels), the seven control signals, and the speech alone;
+`timeline.tsv` beside it lists each group's offsets and times. `breather report` turns
+these into the four files of a take (WAV, frames CSV, breaths JSON, plot).
+*/
+BreatherRender {
+	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64;
+	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "";
+	var <groups, <timeline, <error;
+
+	*new { |text, dir, params, sidecarPort|
+		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
+		if(dir.isKindOf(String).not) { Error("BreatherRender: give a folder path").throw };
+		^super.newCopyArgs(text, dir, Breather.checkParams(params), BreatherSidecar.forPort(sidecarPort))
+	}
+
+	// Call from a Routine. Returns nil when the stems and the timeline are written, or a
+	// message saying what went wrong.
+	run {
+		var why;
+		File.mkdir(dir);
+		why = this.prFetchGroups;
+		if(why.notNil) { ^why };
+		this.prPlan;
+		^this.prRender
+	}
+
+	stemsPath { ^dir +/+ "stems.wav" }
+
+	timelinePath { ^dir +/+ "timeline.tsv" }
+
+	prFetchGroups {
+		var cond = CondVar.new, answered = false, failed, offset = 0, textId = "render-%-%".format(thisProcess.pid, Main.elapsedTime.round(0.001));
+		var low = params.lowLevel;
+		sidecar.retain;
+		sidecar.ensureRunning({ answered = true; cond.signalAll }, { |why| failed = why; cond.signalAll });
+		cond.waitFor(30, { answered or: { failed.notNil } });
+		if(answered.not) { sidecar.release; ^failed ? "the sidecar did not answer" };
+		answered = false;
+		sidecar.sendText(textId, text, { answered = true; cond.signalAll }, { |code, msg| failed = "%: %".format(code, msg); cond.signalAll });
+		cond.waitFor(30, { answered or: { failed.notNil } });
+		if(answered.not) { sidecar.release; ^failed ? "the sidecar did not take the text" };
+		groups = List.new;
+		while { offset < text.size and: { failed.isNil } } {
+			var reply;
+			sidecar.request('/breather/group', [textId, offset, low[\lengthUtterance], low[\urgencyLimit], markers, lang,
+				BreathPlanner.ratePerMinute(low), 1.0, voice], { |msg| reply = msg; cond.signalAll },
+				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
+			cond.waitFor(31, { reply.notNil or: { failed.notNil } });
+			if(reply.notNil) {
+				groups.add((status: reply[3].asString, start: reply[4], end: reply[5], syllables: reply[6],
+					spoken: reply[8].asString, path: reply[9].asString, duration: reply[10],
+					speechStart: reply[11], speechEnd: reply[12]));
+				offset = reply[5];
+			} { failed = failed ? "no answer from the sidecar" };
+		};
+		sidecar.forget(textId);
+		sidecar.release;
+		^failed
+	}
+
+	*quantize { |seconds| ^(seconds * sampleRate / blockSize).round * blockSize / sampleRate }
+
+	// The real-time player's timeline from its first inspiration, each event on a block.
+	prPlan {
+		var low = params.lowLevel, t = lead;
+		timeline = List.new;
+		groups.do { |g, i|
+			var plan, expiration, ends;
+			if(g[\status] != "empty") {
+				plan = BreathPlanner.groupPlan(g, low, i);
+				expiration = t + plan[\lengthInspiration];
+				ends = expiration + plan[\lengthSpeech];
+				timeline.add((group: g, plan: plan, index: i,
+					inspiration: this.class.quantize(t), expiration: this.class.quantize(expiration),
+					end: this.class.quantize(ends)));
+				t = ends;
+			};
+		};
+	}
+
+	prRender {
+		var score = Score.new, options = ServerOptions.new, low = params.lowLevel, cond = CondVar.new;
+		var done = false, length, nextBuf = 2, nextNode = 1010, file;
+		var ids = (group: 1001, control: 1002, out: 0, speechBus: 16, noseBuf: 0, mouthBuf: 1);
+		var noseSample = BreatherRig.soundsDir +/+ "nose.wav", mouthSample = BreatherRig.soundsDir +/+ "mouth.wav";
+		length = (timeline.notEmpty.if { timeline.last[\end] } { lead }) + tail;
+		Breather.synthDefs.do { |def| score.add([0.0, [\d_recv, def.asBytes]]) };
+		score.add([0.0, [\b_allocRead, 0, noseSample], [\b_allocRead, 1, mouthSample]]);
+		timeline.do { |e|
+			if(e[\plan][\measured]) {
+				e[\buf] = nextBuf;
+				score.add([0.0, [\b_allocRead, nextBuf, e[\group][\path]]]);
+				nextBuf = nextBuf + 1;
+			};
+		};
+		// The control synth writes its seven channels to outputs 2..8; the speech goes to 9.
+		score.add([0.0, [\g_new, 1000, 0, 0], [\g_new, 1001, 0, 1000],
+			[\s_new, \breatherControl, 1002, 1, 1000, \out, 2, \speechBus, ids[\speechBus]]
+				++ BreathPlanner.controlSettings(low),
+			[\s_new, \breatherStem, 1003, 1, 1000, \in, ids[\speechBus], \out, 9]]);
+		timeline.do { |e|
+			var plan = e[\plan].copy, g = e[\group];
+			plan[\lengthInspiration] = e[\expiration] - e[\inspiration];
+			plan[\lengthSpeech] = e[\end] - e[\expiration];
+			if(plan[\measured]) { plan[\speechFrame] = (g[\speechStart] * this.prFileRate(g[\path])).round.asInteger };
+			score.add([e[\inspiration]] ++ BreathPlanner.inspirationMessages(plan, low, ids.copy.put(\breathNode, nextNode)));
+			score.add([e[\expiration]] ++ BreathPlanner.expirationMessages(plan,
+				ids.copy.put(\speechNode, if(plan[\measured]) { nextNode + 1 }).put(\speechBuf, e[\buf])));
+			score.add([e[\end]] ++ BreathPlanner.idleMessages(ids));
+			nextNode = nextNode + 2;
+		};
+		score.add([length, [\c_set, 0, 0]]);
+		score.sort;
+		options.numOutputBusChannels = 10;
+		options.numInputBusChannels = 0;
+		options.sampleRate = sampleRate;
+		options.blockSize = blockSize;
+		options.numBuffers = (nextBuf + 16).nextPowerOfTwo.max(1024);
+		options.memSize = 65536;
+		options.verbosity = -1;
+		score.recordNRT(dir +/+ "score.osc", this.stemsPath, nil, sampleRate, "WAV", "float", options, "",
+			length, { done = true; cond.signalAll });
+		cond.waitFor(3600, { done });
+		if(File.exists(this.stemsPath).not) { ^"the NRT render wrote nothing" };
+		file = File(this.timelinePath, "w");
+		file.write("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n");
+		timeline.do { |e|
+			file.write([e[\index], e[\group][\start], e[\group][\end], e[\inspiration], e[\expiration], e[\expiration],
+				e[\end], e[\plan][\volumeLung], e[\group][\status]].collect { |x| if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n");
+		};
+		file.close;
+		File.delete(dir +/+ "score.osc");
+		^nil
+	}
+
+	prFileRate { |path|
+		var sf = SoundFile.openRead(path), rate;
+		if(sf.isNil) { ^22050 };
+		rate = sf.sampleRate;
+		sf.close;
+		^rate
+	}
+}

@@ -1,0 +1,67 @@
+// The real-time demo, run by `breather demo`: a character on a server of its own reads
+// $BREATHER_TEXT_FILE aloud, through JACK; this records what is played (demo.wav), every
+// mirrored frame (demo-frames.csv) and the timeline of its breath groups (timeline.tsv)
+// into $BREATHER_WORK. Times are seconds from the start of the recording.
+(
+var fail = { |message| ("BREATHER-ERROR " ++ message).postln; 1.exit };
+Routine {
+	var work = "BREATHER_WORK".getenv, text = File.readAllString("BREATHER_TEXT_FILE".getenv);
+	var port = "BREATHER_SERVER_PORT".getenv.asInteger, sidecarPort = "BREATHER_SIDECAR_PORT".getenv.asInteger;
+	var s = Server(\breatherDemo, NetAddr("127.0.0.1", port)), cond = CondVar.new, booted = false;
+	var b, buf, recorder, recStart, frames, watcher, t, file;
+	s.options.numInputBusChannels = 0;
+	s.options.numOutputBusChannels = 2;
+	s.waitForBoot({ booted = true; cond.signalAll });
+	cond.waitFor(30, { booted });
+	if(booted.not) { fail.("the server did not boot (is JACK running?)") };
+	b = Breather(s, \demo, sidecarPort: sidecarPort);
+	b.whenReady { cond.signalAll };
+	cond.waitFor(40, { b.ready or: { b.state == \failed } });
+	if(b.ready.not) { fail.("the character did not start: %".format(b.failure)) };
+	buf = Buffer.alloc(s, 65536, 2);
+	s.sync;
+	buf.write(work +/+ "demo.wav", "wav", "int16", 0, 0, true);
+	s.sync;
+	frames = File(work +/+ "demo-frames.csv", "w");
+	frames.write("time,state,lung,thorax,abdomen,neck,nostril,mouth,frame\n");
+	t = Main.elapsedTime;
+	recStart = t - b.epoch;
+	recorder = Synth.basicNew(\breatherRecord, s);
+	s.sendBundle(t + b.latency - thisThread.seconds, recorder.newMsg(s, [\buf, buf], \addToTail));
+	watcher = { |who, what, counter, time, values|
+		var at = time - recStart;
+		if(what == \frame and: { at >= 0 }) {
+			frames.write("%,%,%,%\n".format(at.asStringPrec(9), #[\idle, \inspiration, \expiration, \hold].clipAt(values[6].round.asInteger),
+				values[0..5].collect { |v| v.asStringPrec(7) }.join($,), counter));
+		};
+	};
+	b.mirror.addDependant(watcher);
+	"DEMO speaking % characters".format(text.size).postln;
+	0.5.wait;
+	b.say(text);
+	b.addDependant({ cond.signalAll });
+	cond.waitFor(text.size * 0.2 + 30, { b.speaking.not and: { b.state == \idle } });
+	1.5.wait;
+	t = Main.elapsedTime;
+	s.sendBundle(t + b.latency - thisThread.seconds, recorder.freeMsg);
+	(b.latency + 0.2).wait;
+	buf.close;
+	buf.free;
+	b.mirror.removeDependant(watcher);
+	frames.close;
+	file = File(work +/+ "timeline.tsv", "w");
+	file.write("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n");
+	b.history.do { |g, i|
+		file.write([i, g[\start], g[\end], g[\inspiration] - recStart, g[\time] - recStart, g[\time] - recStart,
+			g[\time] + g[\duration] - recStart, g[\volume], g[\status]].collect { |x|
+			if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n");
+	};
+	file.close;
+	"DEMO-OK % groups, % held breaths, % late".format(b.history.size, b.holds, b.lateGroups).postln;
+	b.free;
+	b.sidecar.free;
+	s.quit;
+	1.wait;
+	0.exit;
+}.play(AppClock);
+)
