@@ -1,0 +1,130 @@
+"""Offline rendering (NRT) and the real-time demo: exact sync, determinism, agreement.
+
+The renders run the real sclang, scsynth in NRT mode, and the real sidecar with TTS. The
+real-time take needs JACK: ``make test`` runs pytest inside tests/harness/with-jack.sh.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import soundfile
+
+ROOT = Path(__file__).parents[2]
+BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
+TEXT = ("Hello there. I was wondering_ whether you could help me find the railway station, "
+        "because I seem to have lost my way in the rain. Thank you, you are very kind.")
+BLOCK = 64 / 48000
+
+
+def breather(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([BREATHER, *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def text_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("text") / "line.txt"
+    path.write_text(TEXT)
+    return path
+
+
+@pytest.fixture(scope="module")
+def rendered(text_file, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("render")
+    result = breather("render", str(text_file), "--out", str(out), "--stems")
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def test_a_render_writes_the_four_files(rendered):
+    names = sorted(p.name for p in rendered.iterdir())
+    assert names == ["line-breaths.json", "line-frames.csv", "line-stems.wav", "line.png", "line.wav"]
+    breaths = json.loads((rendered / "line-breaths.json").read_text())
+    assert "".join(b["text"] for b in breaths) == TEXT, "the groups tile the text"
+    for b in breaths:
+        assert set(b) >= {"text", "start", "end", "inspiration_start", "inspiration_end", "speech_start",
+                          "speech_end", "volume"}
+        assert TEXT[b["start"]:b["end"]] == b["text"]
+        assert b["inspiration_start"] < b["inspiration_end"] == b["speech_start"] < b["speech_end"]
+        assert 0.05 <= b["volume"] <= 0.4
+    header = (rendered / "line-frames.csv").read_text().splitlines()[0]
+    assert header.startswith("time,state,lung,thorax,abdomen,neck,nostril,mouth")
+
+
+def test_speech_starts_exactly_on_its_expiration(rendered):
+    """0 samples off: the first voiced sample of each group is the first sample of its ramp."""
+    stems, rate = soundfile.read(str(rendered / "line-stems.wav"), dtype="float32", always_2d=True)
+    lung, speech = stems[:, 2], stems[:, 9]
+    threshold = 0.01 * 0.7 * 0.999  # -40 dBFS in the file, times the playback gain
+    for b in json.loads((rendered / "line-breaths.json").read_text()):
+        expected = round(b["speech_start"] * rate)
+        window = slice(expected - 2400, expected + 2400)
+        voiced = np.flatnonzero(np.abs(speech[window]) >= threshold)[0] + window.start
+        falling = np.flatnonzero(np.diff(lung[window]) < 0)[0] + window.start + 1
+        assert voiced == expected, (b["text"], voiced - expected)
+        assert falling == expected, (b["text"], falling - expected)
+        # The ramp reaches the bottom when the speech ends, within a block.
+        end = round(b["speech_end"] * rate)
+        assert lung[end - 64] > 0 and lung[end + 64] <= 1e-7
+
+
+def test_frames_fall_at_exact_frame_times(rendered):
+    rows = (rendered / "line-frames.csv").read_text().splitlines()[1:]
+    times = [float(r.split(",")[0]) for r in rows]
+    frames = [int(r.split(",")[-1]) for r in rows]
+    assert frames == list(range(1, len(frames) + 1))
+    assert all(abs(t - (f - 1) / 60) < 1e-6 for t, f in zip(times, frames))
+
+
+def test_a_render_is_deterministic(text_file, rendered, tmp_path):
+    again = tmp_path / "again"
+    result = breather("render", str(text_file), "--out", str(again))
+    assert result.returncode == 0, result.stderr
+    for name in ("line.wav", "line-frames.csv", "line-breaths.json"):
+        assert (again / name).read_bytes() == (rendered / name).read_bytes(), name
+
+
+def test_real_time_and_offline_timelines_agree(text_file, rendered, tmp_path):
+    result = breather("demo", "--text-file", str(text_file), "--out", str(tmp_path), timeout=240)
+    assert result.returncode == 0, result.stderr
+    live = json.loads((tmp_path / "demo-breaths.json").read_text())
+    offline = json.loads((rendered / "line-breaths.json").read_text())
+    assert [(b["start"], b["end"]) for b in live] == [(b["start"], b["end"]) for b in offline], "the same groups"
+    zero_live, zero_offline = live[0]["inspiration_start"], offline[0]["inspiration_start"]
+    worst = 0.0
+    for a, b in zip(live, offline):
+        for key in ("inspiration_start", "inspiration_end", "speech_start", "speech_end"):
+            worst = max(worst, abs((a[key] - zero_live) - (b[key] - zero_offline)))
+    print(f"real time against offline: at most {worst * 1000:.3f} ms apart ({worst / BLOCK:.2f} blocks)")
+    assert worst <= BLOCK
+
+
+@pytest.mark.parametrize("case", ["missing file", "unknown preset", "unknown parameter", "out of range",
+                                  "not a number", "bad setting", "unwritable folder", "empty text", "not utf-8"])
+def test_bad_input_fails_cleanly(case, text_file, tmp_path):
+    out = tmp_path / "out"
+    args = {
+        "missing file": ["render", str(tmp_path / "nope.txt"), "--out", str(out)],
+        "unknown preset": ["render", str(text_file), "--out", str(out), "--preset", "grumpy"],
+        "unknown parameter": ["render", str(text_file), "--out", str(out), "--set", "lungCapacity=80"],
+        "out of range": ["render", str(text_file), "--out", str(out), "--set", "capacityLung=900"],
+        "not a number": ["render", str(text_file), "--out", str(out), "--set", "capacityLung=lots"],
+        "bad setting": ["render", str(text_file), "--out", str(out), "--set", "capacityLung"],
+        "unwritable folder": ["render", str(text_file), "--out", str(text_file / "inside")],
+        "empty text": ["render", str(tmp_path / "empty.txt"), "--out", str(out)],
+        "not utf-8": ["render", str(tmp_path / "latin.txt"), "--out", str(out)],
+    }[case]
+    (tmp_path / "empty.txt").write_text("   \n")
+    (tmp_path / "latin.txt").write_bytes(b"caf\xe9 au lait")
+    result = breather(*args)
+    assert result.returncode == 2, (result.returncode, result.stderr)
+    assert result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("breather: "), lines
+    assert not out.exists() or list(out.iterdir()) == [], "no partial files"
