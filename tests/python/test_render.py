@@ -69,9 +69,11 @@ def test_speech_starts_exactly_on_its_expiration(rendered):
         falling = np.flatnonzero(np.diff(lung[window]) < 0)[0] + window.start + 1
         assert voiced == expected, (b["text"], voiced - expected)
         assert falling == expected, (b["text"], falling - expected)
-        # The ramp reaches the bottom when the speech ends, within a block.
+        # The ramp reaches the bottom when the speech ends, within a block's fall (the next
+        # inspiration begins right there).
         end = round(b["speech_end"] * rate)
-        assert lung[end - 64] > 0 and lung[end + 64] <= 1e-7
+        one_block = b["volume"] / (b["speech_end"] - b["speech_start"]) * 64 / rate
+        assert lung[end - 64] > 0 and lung[end] <= one_block + 1e-6, (lung[end], one_block)
 
 
 def test_frames_fall_at_exact_frame_times(rendered):
