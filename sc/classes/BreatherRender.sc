@@ -6,14 +6,16 @@ It asks the sidecar for every breath group of the text in turn, plans them with 
 BreathPlanner as the real-time Breather, and writes one Score. The timeline is the one the
 real-time player would follow from its first inspiration, with each event moved to the
 nearest control block (the server acts on commands at block starts), so the take is
-exact: speech starts on the first sample of its expiration. The Score renders "stems": a
-float WAV with the sound (2 channels), the seven control signals, and the speech alone;
-`timeline.tsv` beside it lists each group's offsets and times. `breather report` turns
-these into the four files of a take (WAV, frames CSV, breaths JSON, plot).
+exact: speech starts on the first sample of its expiration. The Score writes the sound
+(`take.wav`, 16-bit stereo), the seven control values at every frame time (`frames.wav`,
+one sample a frame, from a buffer), and with `stems` a float WAV of the sound, the lung and
+the speech alone at audio rate; `timeline.tsv` lists each group's offsets and times.
+`breather render` turns these into the four files of a take (WAV, frames CSV, breaths
+JSON, plot).
 */
 BreatherRender {
 	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64;
-	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "";
+	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60;
 	var <groups, <timeline, <error;
 
 	*new { |text, dir, params, sidecarPort|
@@ -34,6 +36,10 @@ BreatherRender {
 	}
 
 	stemsPath { ^dir +/+ "stems.wav" }
+
+	takePath { ^dir +/+ "take.wav" }
+
+	framesPath { ^dir +/+ "frames.wav" }
 
 	timelinePath { ^dir +/+ "timeline.tsv" }
 
@@ -91,6 +97,7 @@ BreatherRender {
 		var score = Score.new, options = ServerOptions.new, low = params.lowLevel, cond = CondVar.new;
 		var done = false, length, nextBuf = 2, nextNode = 1010, file;
 		var ids = (group: 1001, control: 1002, out: 0, speechBus: 16, noseBuf: 0, mouthBuf: 1);
+		var controlBus = 24, framesBuf;
 		var noseSample = BreatherRig.soundsDir +/+ "nose.wav", mouthSample = BreatherRig.soundsDir +/+ "mouth.wav";
 		length = (timeline.notEmpty.if { timeline.last[\end] } { lead }) + tail;
 		Breather.synthDefs.do { |def| score.add([0.0, [\d_recv, def.asBytes]]) };
@@ -102,11 +109,16 @@ BreatherRender {
 				nextBuf = nextBuf + 1;
 			};
 		};
-		// The control synth writes its seven channels to outputs 2..8; the speech goes to 9.
-		score.add([0.0, [\g_new, 1000, 0, 0], [\g_new, 1001, 0, 1000],
-			[\s_new, \breatherControl, 1002, 1, 1000, \out, 2, \speechBus, ids[\speechBus]]
+		framesBuf = nextBuf;
+		// The control synth writes its seven channels to a private bus; with stems, the lung
+		// goes to output 2 and the speech to 3.
+		score.add([0.0, [\b_alloc, framesBuf, (length * frameRate).ceil.asInteger + 1, 7],
+			[\g_new, 1000, 0, 0], [\g_new, 1001, 0, 1000],
+			[\s_new, \breatherControl, 1002, 1, 1000, \out, controlBus, \speechBus, ids[\speechBus]]
 				++ BreathPlanner.controlSettings(low),
-			[\s_new, \breatherStem, 1003, 1, 1000, \in, ids[\speechBus], \out, 9]]);
+			[\s_new, \breatherFrames, 1003, 1, 1000, \in, controlBus, \buf, framesBuf, \rate, frameRate]]
+			++ if(stems) { [[\s_new, \breatherStem, 1004, 1, 1000, \in, controlBus, \out, 2],
+				[\s_new, \breatherStem, 1005, 1, 1000, \in, ids[\speechBus], \out, 3]] } { [] });
 		timeline.do { |e|
 			var plan = e[\plan].copy, g = e[\group];
 			plan[\lengthInspiration] = e[\expiration] - e[\inspiration];
@@ -118,19 +130,20 @@ BreatherRender {
 			score.add([e[\end]] ++ BreathPlanner.idleMessages(ids));
 			nextNode = nextNode + 2;
 		};
+		score.add([length - (1 / sampleRate), [\b_write, framesBuf, this.framesPath, "wav", "float"]]);
 		score.add([length, [\c_set, 0, 0]]);
 		score.sort;
-		options.numOutputBusChannels = 10;
+		options.numOutputBusChannels = if(stems) { 4 } { 2 };
 		options.numInputBusChannels = 0;
 		options.sampleRate = sampleRate;
 		options.blockSize = blockSize;
 		options.numBuffers = (nextBuf + 16).nextPowerOfTwo.max(1024);
 		options.memSize = 65536;
 		options.verbosity = -1;
-		score.recordNRT(dir +/+ "score.osc", this.stemsPath, nil, sampleRate, "WAV", "float", options, "",
-			length, { done = true; cond.signalAll });
+		score.recordNRT(dir +/+ "score.osc", if(stems) { this.stemsPath } { this.takePath }, nil, sampleRate, "WAV",
+			if(stems) { "float" } { "int16" }, options, "", length, { done = true; cond.signalAll });
 		cond.waitFor(3600, { done });
-		if(File.exists(this.stemsPath).not) { ^"the NRT render wrote nothing" };
+		if(File.exists(this.framesPath).not) { ^"the NRT render wrote nothing" };
 		file = File(this.timelinePath, "w");
 		file.write("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n");
 		timeline.do { |e|

@@ -21,6 +21,7 @@ Routine {
 	try { BreathParams.checkStrictly(*pairs); params = BreathParams.preset(preset, *pairs) } { |error| fail.(error.errorString.replace("ERROR: ", "")) };
 	text = File.readAllString(textPath);
 	render = BreatherRender(text, work, params, port);
+	render.stems = "BREATHER_STEMS".getenv == "1";
 	why = render.run;
 	if(why.notNil) { fail.(why, 1) };
 	"BREATHER-OK % groups".format(render.timeline.size).postln;

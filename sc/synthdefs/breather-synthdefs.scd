@@ -17,6 +17,7 @@
 // breatherSpeech   one utterance from the sidecar's WAV, from its first voiced frame.
 // breatherMirror   samples the control bus at `rate` and sends it to the language.
 // breatherStem     (offline) copies the speech to its own output channel.
+// breatherFrames   (offline) writes the control values at each frame time into a buffer.
 [
 	SynthDef(\breatherControl, { |out = 0, speechBus = 0, volumeThorax = 0.3, volumeAbdomen = 0.3,
 		neck = 3, flare = 0.18, mouthOpen = 0.42, openAttack = 0.15, openSustain = 0.3,
@@ -49,6 +50,12 @@
 
 	// Offline only: the speech alone, as a stem of the render.
 	SynthDef(\breatherStem, { |in = 0, out = 0| Out.ar(out, In.ar(in)) }),
+
+	// Offline only: the seven control values at each frame time, one buffer frame per frame.
+	SynthDef(\breatherFrames, { |in = 0, buf = 0, rate = 60|
+		var tick = Impulse.ar(rate);
+		BufWr.ar(Latch.ar(In.ar(in, 7), tick), buf, PulseCount.ar(tick) - 1, loop: 0);
+	}),
 
 	SynthDef(\breatherMirror, { |in = 0, rate = 60|
 		var values = In.ar(in, 7);

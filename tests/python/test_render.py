@@ -60,7 +60,7 @@ def test_a_render_writes_the_four_files(rendered):
 def test_speech_starts_exactly_on_its_expiration(rendered):
     """0 samples off: the first voiced sample of each group is the first sample of its ramp."""
     stems, rate = soundfile.read(str(rendered / "line-stems.wav"), dtype="float32", always_2d=True)
-    lung, speech = stems[:, 2], stems[:, 9]
+    lung, speech = stems[:, 2], stems[:, 3]
     threshold = 0.01 * 0.7 * 0.999  # -40 dBFS in the file, times the playback gain
     for b in json.loads((rendered / "line-breaths.json").read_text()):
         expected = round(b["speech_start"] * rate)

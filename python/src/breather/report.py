@@ -8,9 +8,9 @@ the start of the recording, and the lung volume it was breathed in to) and ``NAM
 plot in the manner of Figure 4 of the paper: lung, thorax, abdomen and neck as a saw-tooth
 above the waveform, with the inspirations, the speech and each group's text marked.
 
-SuperCollider writes a ``timeline.tsv`` (byte offsets and times, numbers only) and either
-the frames (real time) or a stems WAV (offline: the sound, the seven control channels and
-the speech alone); this module does the rest. Numbers are written with fixed precision,
+SuperCollider writes a ``timeline.tsv`` (byte offsets and times, numbers only), the sound,
+and the frames (real time: a CSV; offline: ``frames.wav``, one sample of seven control
+values a frame); this module does the rest. Numbers are written with fixed precision,
 so the same take gives the same files, byte for byte.
 """
 
@@ -62,14 +62,13 @@ def breaths(text: str, timeline: list[dict], shift: float = 0.0) -> list[dict]:
     return out
 
 
-def frames_from_stems(stems: np.ndarray, sample_rate: int, rate: int = 60) -> list[list]:
-    """Frames sampled from the control channels (2..8) at exact frame times."""
+def frames_from_buffer(values: np.ndarray, duration: float, rate: int = 60) -> list[list]:
+    """Frames from the render's frame buffer: one row of seven control values per frame."""
+    count = min(values.shape[0], int(duration * rate))
     rows = []
-    count = int(stems.shape[0] * rate // sample_rate)
     for k in range(count):
-        i = int(round(k * sample_rate / rate))
-        values = stems[i, 2:9]
-        rows.append([k / rate, STATES.get(int(round(values[6])), "idle"), *values[:6], k + 1])
+        v = values[k]
+        rows.append([k / rate, STATES.get(int(round(float(v[6]))), "idle"), *map(float, v[:6]), k + 1])
     return rows
 
 
@@ -109,7 +108,13 @@ def plot(path: Path, take: Take, title: str = "") -> None:
         lines = top.get_lines() + neck.get_lines()
         top.legend(lines, [line.get_label() for line in lines], loc="upper right", fontsize=8)
     audio = take.audio.mean(axis=1) if take.audio.ndim == 2 else take.audio
-    bottom.plot(np.arange(len(audio)) / take.sample_rate, audio, color="0.3", linewidth=0.3)
+    # The waveform as its envelope, 4000 columns of min and max: as a plot of every sample looks.
+    columns = max(1, len(audio) // 4000)
+    usable = len(audio) // columns * columns
+    if usable:
+        shaped = audio[:usable].reshape(-1, columns)
+        x = (np.arange(shaped.shape[0]) * columns + columns / 2) / take.sample_rate
+        bottom.fill_between(x, shaped.min(axis=1), shaped.max(axis=1), color="0.3", linewidth=0)
     for i, b in enumerate(take.breaths):
         for ax in (top, bottom):
             ax.axvspan(b["inspiration_start"], b["inspiration_end"], color="tab:orange", alpha=0.3, linewidth=0)
@@ -139,6 +144,10 @@ def write_take(out: Path, take: Take, frames_text: str | None = None) -> list[Pa
     return paths
 
 
-def take_from_stems(name: str, text: str, stems_path: Path, timeline_path: Path) -> Take:
-    stems, rate = soundfile.read(str(stems_path), dtype="float32", always_2d=True)
-    return Take(name, stems[:, :2], rate, frames_from_stems(stems, rate), breaths(text, read_timeline(timeline_path)))
+def take_from_render(name: str, text: str, work: Path, stems: bool) -> Take:
+    """A take from what BreatherRender wrote into `work`."""
+    sound = work / ("stems.wav" if stems else "take.wav")
+    audio, rate = soundfile.read(str(sound), dtype="float32", always_2d=True)
+    values, _ = soundfile.read(str(work / "frames.wav"), dtype="float32", always_2d=True)
+    frames = frames_from_buffer(values, audio.shape[0] / rate)
+    return Take(name, audio[:, :2], rate, frames, breaths(text, read_timeline(work / "timeline.tsv")))

@@ -8,13 +8,16 @@ are the four files moved into place: a failed run leaves no partial files.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
 import socket
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
+from typing import Iterator
 
 import soundfile
 
@@ -88,12 +91,14 @@ def render(text: str, name: str, out: Path, preset: str, settings: list[tuple[st
     check_output_dir(out)
     work = Path(tempfile.mkdtemp(dir=out, prefix=f".{name}-render-"))
     try:
+        port = sidecar_port or free_port()
         env = {"BREATHER_TEXT_FILE": str(work / "text.txt"), "BREATHER_PRESET": preset,
                "BREATHER_SET": ";".join(f"{k}={v!r}" for k, v in settings),
-               "BREATHER_SIDECAR_PORT": str(sidecar_port or free_port())}
+               "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0"}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
-        run_sclang("render.scd", env, work, limit=600 + len(text) / 20)
-        take = report.take_from_stems(name, text, work / "stems.wav", work / "timeline.tsv")
+        with _sidecar(port):  # starting while sclang starts: the two take about as long
+            run_sclang("render.scd", env, work, limit=600 + len(text) / 20)
+        take = report.take_from_render(name, text, work, stems)
         files = report.write_take(work, take)
         if stems:
             os.replace(work / "stems.wav", work / f"{name}-stems.wav")
@@ -101,6 +106,23 @@ def render(text: str, name: str, out: Path, preset: str, settings: list[tuple[st
         return _move_into_place(work, out, files)
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _sidecar(port: int) -> Iterator[None]:
+    """A sidecar of this run's own, stopped by its handle afterwards."""
+    proc = subprocess.Popen([sys.executable, "-m", "breather", "serve", "--port", str(port),
+                             "--parent-pid", str(os.getpid())],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        yield
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def demo(text: str, out: Path, name: str = "demo") -> list[Path]:
