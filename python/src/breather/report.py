@@ -19,6 +19,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,11 +134,15 @@ def plot(path: Path, take: Take, title: str = "") -> None:
     plt.close(fig)
 
 
-def write_take(out: Path, take: Take, frames_text: str | None = None) -> list[Path]:
-    """Write the four files of a take into `out`; returns their paths."""
+def write_take(out: Path, take: Take, frames_text: str | None = None, sound: Path | None = None) -> list[Path]:
+    """Write the four files of a take into `out`; returns their paths. `sound`, if given,
+    is a finished 16-bit WAV of the take to use as it is."""
     paths = [out / f"{take.name}.wav", out / f"{take.name}-frames.csv", out / f"{take.name}-breaths.json",
              out / f"{take.name}.png"]
-    soundfile.write(str(paths[0]), np.clip(take.audio, -1, 1), take.sample_rate, subtype="PCM_16", format="WAV")
+    if sound is not None:
+        os.replace(sound, paths[0])
+    else:
+        soundfile.write(str(paths[0]), np.clip(take.audio, -1, 1), take.sample_rate, subtype="PCM_16", format="WAV")
     paths[1].write_text(frames_text if frames_text is not None else frames_csv(take.frames))
     paths[2].write_text(json.dumps(take.breaths, ensure_ascii=False, indent=1) + "\n")
     plot(paths[3], take)

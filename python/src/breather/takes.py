@@ -99,7 +99,7 @@ def render(text: str, name: str, out: Path, preset: str, settings: list[tuple[st
         with _sidecar(port):  # starting while sclang starts: the two take about as long
             run_sclang("render.scd", env, work, limit=600 + len(text) / 20)
         take = report.take_from_render(name, text, work, stems)
-        files = report.write_take(work, take)
+        files = report.write_take(work, take, sound=None if stems else work / "take.wav")
         if stems:
             os.replace(work / "stems.wav", work / f"{name}-stems.wav")
             files.append(work / f"{name}-stems.wav")
