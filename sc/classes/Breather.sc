@@ -81,6 +81,37 @@ Breather {
 		server !? { server.sync };
 	}
 
+	// Render a take offline (NRT: no audio device, no JACK) with the same planner as the
+	// real-time player: `path` ++ ".wav", "-frames.csv", "-breaths.json" and ".png".
+	// `action` gets the paths, or nil and a message. Returns at once.
+	*render { |text, path, params, action, sidecarPort|
+		var name, dir, work, render;
+		if(path.isKindOf(String).not or: { path.isEmpty }) { Error("Breather.render: give a path, not %".format(path.asCompileString)).throw };
+		path = path.standardizePath;
+		name = PathName(path).fileName;
+		dir = PathName(path).pathOnly;
+		if(name.isEmpty) { Error("Breather.render: % names a folder, not a take".format(path.quote)).throw };
+		work = Platform.defaultTempDir +/+ "breather-render-%-%".format(thisProcess.pid, UniqueID.next);
+		render = BreatherRender(text, work, params, sidecarPort);  // checks text and params
+		Routine {
+			var why = render.run, cmd;
+			if(why.notNil) {
+				("rm -rf" + work.shellQuote).unixCmd(postOutput: false);
+				action.value(nil, why);
+			} {
+				// Its output is posted: the paths, or what went wrong.
+				cmd = "% report % --name % --out % 2>&1".format(BreatherSidecar.command.shellQuote, work.shellQuote,
+					name.shellQuote, dir.shellQuote);
+				cmd.unixCmd({ |code|
+					("rm -rf" + work.shellQuote).unixCmd(postOutput: false);
+					if(code == 0) {
+						action.value([".wav", "-frames.csv", "-breaths.json", ".png"].collect { |suffix| path ++ suffix })
+					} { action.value(nil, "breather report failed (status %)".format(code)) };
+				}, true);
+			};
+		}.play(AppClock);
+	}
+
 	init { |argServer, argName, argParams, argSidecar, action|
 		server = argServer;
 		name = argName;

@@ -27,8 +27,11 @@ BreatherRender {
 	// Call from a Routine. Returns nil when the stems and the timeline are written, or a
 	// message saying what went wrong.
 	run {
-		var why;
+		var why, file;
 		File.mkdir(dir);
+		file = File(dir +/+ "text.txt", "w");
+		file.write(text);
+		file.close;
 		why = this.prFetchGroups;
 		if(why.notNil) { ^why };
 		this.prPlan;

@@ -110,6 +110,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="a BreathParams value, e.g. capacityLung=80 (repeatable)")
     render.add_argument("--stems", action="store_true", help="also keep NAME-stems.wav (sound, controls, speech)")
 
+    finish = commands.add_parser("report", help="make the four files of a take from what BreatherRender wrote")
+    finish.add_argument("work", metavar="WORK", help="the folder BreatherRender wrote into (with text.txt)")
+    finish.add_argument("--name", required=True, help="the take's name")
+    finish.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    finish.add_argument("--stems", action="store_true", help="the render wrote stems.wav")
+
     demo = commands.add_parser("demo", help="play a text in real time and record the take")
     demo.add_argument("--text", default=None, help="what to say (default: examples/passage.txt)")
     demo.add_argument("--text-file", default=None, metavar="FILE", help="a file to say")
@@ -262,6 +268,14 @@ def _run_render(args: argparse.Namespace) -> str:
     return "".join(f"{path}\n" for path in files)
 
 
+def _run_report(args: argparse.Namespace) -> str:
+    try:
+        files = takes.finish_render(Path(args.work), args.name, Path(args.out), args.stems)
+    except takes.TakeError as error:
+        raise UsageError(str(error), error.status) from None
+    return "".join(f"{path}\n" for path in files)
+
+
 def _run_demo(args: argparse.Namespace) -> str:
     if args.text is not None and args.text_file is not None:
         raise UsageError("give --text or --text-file, not both")
@@ -282,7 +296,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="breather: %(message)s")
     parser = build_parser()
     commands = {"syllables": _run_syllables, "parse": _run_parse, "measure": _run_measure, "serve": _run_serve,
-                "render": _run_render, "demo": _run_demo}
+                "render": _run_render, "report": _run_report, "demo": _run_demo}
     try:
         args = parser.parse_args(argv)
         output = commands[args.command](args)

@@ -98,14 +98,33 @@ def render(text: str, name: str, out: Path, preset: str, settings: list[tuple[st
         (work / "text.txt").write_bytes(text.encode("utf-8"))
         with _sidecar(port):  # starting while sclang starts: the two take about as long
             run_sclang("render.scd", env, work, limit=600 + len(text) / 20)
-        take = report.take_from_render(name, text, work, stems)
-        files = report.write_take(work, take, sound=None if stems else work / "take.wav")
-        if stems:
-            os.replace(work / "stems.wav", work / f"{name}-stems.wav")
-            files.append(work / f"{name}-stems.wav")
-        return _move_into_place(work, out, files)
+        return _finish(work, name, out, stems, text)
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def _finish(work: Path, name: str, out: Path, stems: bool, text: str) -> list[Path]:
+    take = report.take_from_render(name, text, work, stems)
+    files = report.write_take(work, take, sound=None if stems else work / "take.wav")
+    if stems:
+        os.replace(work / "stems.wav", work / f"{name}-stems.wav")
+        files.append(work / f"{name}-stems.wav")
+    return _move_into_place(work, out, files)
+
+
+def finish_render(work: Path, name: str, out: Path, stems: bool = False) -> list[Path]:
+    """The four files of a take that BreatherRender (Breather.render in sclang) wrote into `work`."""
+    if not name or "/" in name or name.startswith("."):
+        raise TakeError(f"{name!r} is not a take name", 2)
+    try:
+        text = (work / "text.txt").read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise TakeError(f"{work} holds no render: {error}", 2) from None
+    check_output_dir(out)
+    try:
+        return _finish(work, name, out, stems, text)
+    except (OSError, RuntimeError, ValueError) as error:
+        raise TakeError(f"{work} holds no complete render: {error}", 2) from None
 
 
 @contextlib.contextmanager
