@@ -98,6 +98,27 @@ TestBreather : UnitTest {
 		buf.free;
 	}
 
+	test_aChangeOfParametersAppliesFromTheNextGroup {
+		var b = this.character(\changer), cond = CondVar.new, groups = List.new, changed = false;
+		var text = "The first breath group is spoken with the default budget of about fourteen syllables, "
+			"and then every later one must be much shorter, since the budget drops to four syllables right away.";
+		if(b.isNil) { ^this };
+		b.addDependant({ |who, what, g|
+			if(what == \group) {
+				groups.add(g);
+				if(changed.not) { changed = true; b.set(\lengthUtterance, 4, \urgencyLimit, 0) };
+			};
+			cond.signalAll;
+		});
+		b.say(text);
+		cond.waitFor(90, { b.speaking.not and: { groups.notEmpty } });
+		this.assert(groups.first[\syllables] >= 10, "the first group had the old budget (%)".format(groups.first[\syllables]));
+		this.assert(groups.size > 5, "the rest came in many short groups (%)".format(groups.size));
+		groups[1..].do { |g| this.assert(g[\syllables] <= 7, "% has the new budget".format(g[\spoken].quote)) };
+		this.assertEquals(BreatherTestSupport.joinGroups(groups), text, "nothing lost or doubled by the re-request");
+		b.free;
+	}
+
 	test_freeReturnsTheServerToWhereItWas {
 		var before, after, b;
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
