@@ -14,7 +14,7 @@ import os
 import sys
 import threading
 from pathlib import Path
-from typing import NoReturn, Sequence
+from typing import Callable, NoReturn, Sequence
 
 from breather import __version__, cache, groups, speech, syllables, takes, tts
 from breather.service import SidecarService
@@ -33,24 +33,24 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _positive_number(value: str) -> float:
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{value!r} is not a number") from None
-    if not number > 0 or number == float("inf"):
-        raise argparse.ArgumentTypeError(f"{value} is not a positive number")
-    return number
+def _checked(convert: type, accept: Callable[[float], bool], what: str) -> Callable[[str], float]:
+    """An argparse type: `convert` the text, then require `accept` of the number."""
+    def parse(value: str) -> float:
+        try:
+            number = convert(value)
+        except ValueError:
+            kind = "a number" if convert is float else "a whole number"
+            raise argparse.ArgumentTypeError(f"{value!r} is not {kind}") from None
+        if not accept(number):
+            raise argparse.ArgumentTypeError(f"{value} is not {what}")
+        return number
+    return parse
 
 
-def _limit(value: str) -> float:
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{value!r} is not a number") from None
-    if not number >= 0 or number == float("inf"):
-        raise argparse.ArgumentTypeError(f"{value} is not zero or a positive number")
-    return number
+_positive_number = _checked(float, lambda x: 0 < x < float("inf"), "a positive number")
+_limit = _checked(float, lambda x: 0 <= x < float("inf"), "zero or a positive number")
+_port = _checked(int, lambda x: 0 <= x < 65536, "a port number (0..65535)")
+_count = _checked(int, lambda x: 1 <= x <= 64, "between 1 and 64")
 
 
 def _markers(value: str) -> tuple[str, ...]:
@@ -134,26 +134,6 @@ def _setting(value: str) -> tuple[str, float]:
     if parsed != parsed or parsed in (float("inf"), float("-inf")):
         raise argparse.ArgumentTypeError(f"{name}: {number!r} is not a finite number")
     return name.strip(), parsed
-
-
-def _port(value: str) -> int:
-    try:
-        port = int(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{value!r} is not a port number") from None
-    if not 0 <= port < 65536:
-        raise argparse.ArgumentTypeError(f"{port} is not a port number (0..65535)")
-    return port
-
-
-def _count(value: str) -> int:
-    try:
-        count = int(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{value!r} is not a whole number") from None
-    if not 1 <= count <= 64:
-        raise argparse.ArgumentTypeError(f"{count} is not between 1 and 64")
-    return count
 
 
 def _voice_options(parser: argparse.ArgumentParser) -> None:
