@@ -325,8 +325,15 @@ Breather {
 			entry[\sent] = true;
 			this.prPump;
 		}, { |code, message|
-			"Breather %: the sidecar did not take the text (% %); trying again".format(name, code, message).warn;
-			SystemClock.sched(1, { if(freed.not) { this.prSendText(entry) }; nil });
+			if(code == "bad-text") {
+				// Not UTF-8: no sidecar will ever take it.
+				"Breather %: % Dropped.".format(name, message).error;
+				queue.remove(entry);
+				if(current === entry) { current = nil };
+			} {
+				"Breather %: the sidecar did not take the text (% %); trying again".format(name, code, message).warn;
+				SystemClock.sched(1, { if(freed.not) { this.prSendText(entry) }; nil });
+			};
 		});
 	}
 
