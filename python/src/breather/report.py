@@ -89,11 +89,18 @@ def read_frames_csv(path: Path) -> list[list]:
     return rows
 
 
-def plot(path: Path, take: Take, title: str = "") -> None:
+def load_plotting():
+    """matplotlib's pyplot on the Agg backend (no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot(path: Path, take: Take, title: str = "") -> None:
+    plt = load_plotting()
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(14, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     if take.frames:

@@ -16,6 +16,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Iterator
 
@@ -96,7 +97,10 @@ def render(text: str, name: str, out: Path, preset: str, settings: list[tuple[st
                "BREATHER_SET": ";".join(f"{k}={v!r}" for k, v in settings),
                "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0"}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
-        with _sidecar(port):  # starting while sclang starts: the two take about as long
+        # While sclang runs: the sidecar starts (the two take about as long), and the
+        # plotting library loads (it takes as long as the plot).
+        threading.Thread(target=report.load_plotting, daemon=True).start()
+        with _sidecar(port):
             run_sclang("render.scd", env, work, limit=600 + len(text) / 20)
         return _finish(work, name, out, stems, text)
     finally:
