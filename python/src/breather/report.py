@@ -102,7 +102,10 @@ def load_plotting():
 def plot(path: Path, take: Take, title: str = "") -> None:
     plt = load_plotting()
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(14, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    # About 40 s of take to 14 inches, so that the groups' texts stay readable; at most 60.
+    seconds = len(take.audio) / take.sample_rate
+    width = min(60.0, max(14.0, seconds / 40 * 14))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(width, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     if take.frames:
         t = np.array([r[0] for r in take.frames])
         column = {name: np.array([r[i] for r in take.frames]) for i, name in enumerate(FRAME_COLUMNS) if 2 <= i <= 5}
@@ -123,10 +126,12 @@ def plot(path: Path, take: Take, title: str = "") -> None:
         shaped = audio[:usable].reshape(-1, columns)
         x = (np.arange(shaped.shape[0]) * columns + columns / 2) / take.sample_rate
         bottom.fill_between(x, shaped.min(axis=1), shaped.max(axis=1), color="0.3", linewidth=0)
+    inspirations = [(b["inspiration_start"], b["inspiration_end"] - b["inspiration_start"]) for b in take.breaths]
+    speech = [(b["speech_start"], b["speech_end"] - b["speech_start"]) for b in take.breaths]
+    for ax in (top, bottom):  # one collection each: spans across the whole height
+        ax.broken_barh(inspirations, (0, 1), transform=ax.get_xaxis_transform(), color="tab:orange", alpha=0.3, linewidth=0)
+        ax.broken_barh(speech, (0, 1), transform=ax.get_xaxis_transform(), color="tab:blue", alpha=0.07, linewidth=0)
     for i, b in enumerate(take.breaths):
-        for ax in (top, bottom):
-            ax.axvspan(b["inspiration_start"], b["inspiration_end"], color="tab:orange", alpha=0.3, linewidth=0)
-            ax.axvspan(b["speech_start"], b["speech_end"], color="tab:blue", alpha=0.07, linewidth=0)
         label = " ".join(b["text"].split())
         label = label if len(label) <= 28 else label[:26] + "..."
         bottom.text(b["speech_start"], -1.05 - 0.17 * (i % 3), label, fontsize=7, va="top", ha="left", clip_on=False)
