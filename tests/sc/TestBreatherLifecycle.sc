@@ -67,6 +67,27 @@ TestBreatherLifecycle : UnitTest {
 		("rm -rf" + cache.shellQuote).unixCmd(postOutput: false);
 	}
 
+	test_aServerRebootRebuildsTheCharacter {
+		var port = BreatherTestSupport.freeUdpPort, b, cond = CondVar.new, quit = false, result;
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		b = BreatherTestSupport.character(server, \phoenix, port);
+		this.assert(b.notNil, "the character is ready");
+		if(b.isNil) { ^this };
+		server.quit({ quit = true; cond.signalAll });
+		cond.waitFor(10, { quit });
+		cond.waitFor(1);
+		this.assertEquals(b.state, \offline, "with the server gone, the character is offline");
+		this.assert(b.ready.not, "and not ready");
+		server.boot;
+		cond.waitFor(40, { b.ready });
+		this.assert(b.ready, "after the boot it is ready again");
+		this.assert(b.rig.control.notNil, "with its nodes built anew");
+		result = BreatherTestSupport.speak(b, "I am back, after a reboot.");
+		this.assertEquals(BreatherTestSupport.joinGroups(result[\groups]), "I am back, after a reboot.", "and it speaks");
+		b.free;
+		b.sidecar.free;
+	}
+
 	test_cmdPeriodRebuildsTheCharacter {
 		var port = BreatherTestSupport.freeUdpPort, b, cond = CondVar.new, result, frames = 0, watcher;
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
