@@ -1,14 +1,18 @@
-// Headless offline render, run by `breather render`: renders the text in
-// $BREATHER_TEXT_FILE into $BREATHER_WORK (stems.wav, timeline.tsv) with the preset
+// Headless offline render, run by `breather render`: renders each text named in the
+// file $BREATHER_JOBS (lines of "text path<TAB>work folder") into its work folder
+// (take.wav or stems.wav, frames.wav, timeline.tsv), with the preset $BREATHER_PRESET and
+// the settings $BREATHER_SET ("name=value;name=value"), all in one session.
+// Prints "BREATHER-ERROR <message>" and exits 2 on bad input, 1 when a render fails.
+(stems.wav, timeline.tsv) with the preset
 // $BREATHER_PRESET and the settings $BREATHER_SET ("name=value;name=value").
 // Prints "BREATHER-ERROR <message>" and exits 2 on bad input, 1 when the render fails.
 (
 var fail = { |message, code = 2| ("BREATHER-ERROR " ++ message).postln; code.exit };
 Routine {
-	var textPath = "BREATHER_TEXT_FILE".getenv, work = "BREATHER_WORK".getenv;
+	var jobs = File.readAllString("BREATHER_JOBS".getenv).split($\n).reject(_.isEmpty).collect { |line| line.split($\t) };
 	var preset = ("BREATHER_PRESET".getenv ? "neutral"), settings = ("BREATHER_SET".getenv ? "");
 	var port = "BREATHER_SIDECAR_PORT".getenv !? (_.asInteger);
-	var pairs = [], params, render, why, text;
+	var pairs = [], params, count = 0;
 	settings.split($;).reject(_.isEmpty).do { |item|
 		var parts = item.split($=), value;
 		if(parts.size != 2) { fail.("--set takes name=value, not %".format(item.quote)) };
@@ -19,12 +23,14 @@ Routine {
 		pairs = pairs ++ [parts[0].stripWhiteSpace.asSymbol, value.asFloat];
 	};
 	try { BreathParams.checkStrictly(*pairs); params = BreathParams.preset(preset, *pairs) } { |error| fail.(error.errorString.replace("ERROR: ", "")) };
-	text = File.readAllString(textPath);
-	render = BreatherRender(text, work, params, port);
-	render.stems = "BREATHER_STEMS".getenv == "1";
-	why = render.run;
-	if(why.notNil) { fail.(why, 1) };
-	"BREATHER-OK % groups".format(render.timeline.size).postln;
+	jobs.do { |job|
+		var render = BreatherRender(File.readAllString(job[0]), job[1], params, port), why;
+		render.stems = "BREATHER_STEMS".getenv == "1";
+		why = render.run;
+		if(why.notNil) { fail.("%: %".format(job[0], why), 1) };
+		count = count + render.timeline.size;
+	};
+	"BREATHER-OK % takes, % groups".format(jobs.size, count).postln;
 	0.exit;
 }.play(AppClock);
 )

@@ -130,3 +130,17 @@ def test_bad_input_fails_cleanly(case, text_file, tmp_path):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("breather: "), lines
     assert not out.exists() or list(out.iterdir()) == [], "no partial files"
+
+
+def test_several_texts_render_in_one_session(text_file, tmp_path):
+    second = tmp_path / "second.txt"
+    second.write_text("A second line, rendered in the same session. It breathes on its own.")
+    out = tmp_path / "batch"
+    result = breather("render", str(text_file), str(second), "--out", str(out), "--preset", "calm")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        f"{n}{suffix}" for n in ("line", "second") for suffix in (".wav", "-frames.csv", "-breaths.json", ".png"))
+    second_breaths = json.loads((out / "second-breaths.json").read_text())
+    assert "".join(b["text"] for b in second_breaths) == second.read_text()
+    clash = breather("render", str(text_file), str(text_file), "--out", str(tmp_path / "clash"))
+    assert clash.returncode == 2 and "one name" in clash.stderr

@@ -101,8 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--tts-workers", type=_count, default=2, metavar="N", help="TTS processes (default 2)")
     _cache_options(serve)
 
-    render = commands.add_parser("render", help="render a text offline (NRT) into four files")
-    render.add_argument("file", metavar="FILE", help="the text (UTF-8)")
+    render = commands.add_parser("render", help="render texts offline (NRT), four files for each")
+    render.add_argument("files", nargs="+", metavar="FILE", help="texts (UTF-8), rendered in one session")
     render.add_argument("--out", required=True, metavar="DIR", help="output folder")
     render.add_argument("--preset", default="neutral", metavar="NAME",
                         help="neutral, calm, anxious, elderly, asthmatic or loud (default neutral)")
@@ -237,12 +237,14 @@ def _run_serve(args: argparse.Namespace) -> str:
 
 
 def _run_render(args: argparse.Namespace) -> str:
-    text = _read_text(args.file)
-    if not text.strip():
-        raise UsageError(f"{args.file} has nothing to say")
-    name = os.path.splitext(os.path.basename(args.file))[0] or "take"
+    texts = []
+    for name in args.files:  # every file is read and checked before anything is rendered
+        text = _read_text(name)
+        if not text.strip():
+            raise UsageError(f"{name} has nothing to say")
+        texts.append((os.path.splitext(os.path.basename(name))[0] or "take", text))
     try:
-        files = takes.render(text, name, Path(args.out), args.preset, args.set, args.stems)
+        files = takes.render(texts, Path(args.out), args.preset, args.set, args.stems)
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
     return "".join(f"{path}\n" for path in files)

@@ -86,28 +86,40 @@ def _move_into_place(work: Path, out: Path, paths: list[Path]) -> list[Path]:
     return placed
 
 
-def render(text: str, name: str, out: Path, preset: str, settings: list[tuple[str, float]],
+def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[tuple[str, float]],
            stems: bool = False, sidecar_port: int | None = None) -> list[Path]:
-    """Render `text` offline into out/NAME.wav, -frames.csv, -breaths.json and .png."""
+    """Render each (name, text) offline into out/NAME.wav, -frames.csv, -breaths.json and .png,
+    all in one sclang session. Nothing is moved into `out` unless every take worked."""
+    names = [name for name, _ in texts]
+    if len(set(names)) != len(names):
+        raise TakeError(f"two texts would make takes of one name: {sorted(n for n in names if names.count(n) > 1)[0]}", 2)
     check_output_dir(out)
-    work = Path(tempfile.mkdtemp(dir=out, prefix=f".{name}-render-"))
+    work = Path(tempfile.mkdtemp(dir=out, prefix=".breather-render-"))
     try:
         port = sidecar_port or free_port()
-        env = {"BREATHER_TEXT_FILE": str(work / "text.txt"), "BREATHER_PRESET": preset,
+        jobs = []
+        for i, (name, text) in enumerate(texts):
+            folder = work / f"take-{i}"
+            folder.mkdir()
+            (folder / "source.txt").write_bytes(text.encode("utf-8"))
+            jobs.append(f"{folder / 'source.txt'}\t{folder}\n")
+        (work / "jobs.tsv").write_text("".join(jobs))
+        env = {"BREATHER_JOBS": str(work / "jobs.tsv"), "BREATHER_PRESET": preset,
                "BREATHER_SET": ";".join(f"{k}={v!r}" for k, v in settings),
                "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0"}
-        (work / "text.txt").write_bytes(text.encode("utf-8"))
         # While sclang runs: the sidecar starts (the two take about as long), and the
         # plotting library loads (it takes as long as the plot).
         threading.Thread(target=report.load_plotting, daemon=True).start()
         with _sidecar(port):
-            run_sclang("render.scd", env, work, limit=600 + len(text) / 20)
-        return _finish(work, name, out, stems, text)
+            run_sclang("render.scd", env, work, limit=600 + sum(len(t) for _, t in texts) / 20)
+        finished = [_finish(work / f"take-{i}", name, work, stems, text) for i, (name, text) in enumerate(texts)]
+        return _move_into_place(work, out, [path for paths in finished for path in paths])
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
 
 def _finish(work: Path, name: str, out: Path, stems: bool, text: str) -> list[Path]:
+    """The four files (and the stems) of the take BreatherRender wrote into `work`, in `out`."""
     take = report.take_from_render(name, text, work, stems)
     files = report.write_take(work, take, sound=None if stems else work / "take.wav")
     if stems:
