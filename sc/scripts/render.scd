@@ -3,9 +3,6 @@
 // (take.wav or stems.wav, frames.wav, timeline.tsv), with the preset $BREATHER_PRESET and
 // the settings $BREATHER_SET ("name=value;name=value"), all in one session.
 // Prints "BREATHER-ERROR <message>" and exits 2 on bad input, 1 when a render fails.
-(stems.wav, timeline.tsv) with the preset
-// $BREATHER_PRESET and the settings $BREATHER_SET ("name=value;name=value").
-// Prints "BREATHER-ERROR <message>" and exits 2 on bad input, 1 when the render fails.
 (
 var fail = { |message, code = 2| ("BREATHER-ERROR " ++ message).postln; code.exit };
 Routine {
