@@ -200,6 +200,7 @@ Breather {
 		generation = generation + 1;
 		ServerTree.remove(this, server);
 		ServerQuit.remove(this, server);
+		ServerBoot.remove(this, server);
 		CmdPeriod.remove(this);
 		params.removeDependant(this);
 		sidecar.removeDependant(this);

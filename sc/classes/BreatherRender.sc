@@ -16,7 +16,7 @@ JSON, plot).
 BreatherRender {
 	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64;
 	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60;
-	var <groups, <timeline, <error;
+	var <groups, <timeline;
 
 	*new { |text, dir, params, sidecarPort|
 		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
