@@ -156,9 +156,7 @@ Breather {
 
 	stop {
 		this.prCheckUsable("stop");
-		queue.clear;
-		current = nil;
-		this.prDropPrefetch;
+		this.prDropTexts;
 		if(ready and: { rig.control.notNil }) {
 			this.prSendAt(this.prNow, BreathPlanner.restMessages(rig.ids));
 			this.prStopSpeechNodes;
@@ -204,11 +202,7 @@ Breather {
 		CmdPeriod.remove(this);
 		params.removeDependant(this);
 		sidecar.removeDependant(this);
-		queue.do { |entry| sidecar.forget(entry[\id]) };
-		current !? { sidecar.forget(current[\id]) };
-		queue.clear;
-		current = nil;
-		this.prDropPrefetch;
+		this.prDropTexts;
 		mirror.free;
 		// After every bundle already on its way, so that none of them makes a node again.
 		rig.free(this.prDelayFor(this.prNow));
@@ -225,9 +219,7 @@ Breather {
 	cmdPeriod {
 		// Cmd-. freed the nodes and cleared the clocks: stop, and let ServerTree rebuild.
 		generation = generation + 1;
-		queue.clear;
-		current = nil;
-		this.prDropPrefetch;
+		this.prDropTexts;
 		speechBuffers.copy.do { |buf| this.prFreeSpeechBuffer(buf) };  // the nodes are gone already
 		inspiration = nil;
 		breathPending = false;
@@ -366,9 +358,7 @@ Breather {
 	}
 
 	prOnGroup { |p, msg|
-		var reply = (status: msg[3].asString, start: msg[4], end: msg[5], syllables: msg[6],
-			break: msg[7].asString, spoken: msg[8].asString, path: msg[9].asString, duration: msg[10],
-			speechStart: msg[11], speechEnd: msg[12], message: msg[13].asString);
+		var reply = BreatherSidecar.groupReply(msg);
 		var entry = p[\entry];
 		if(prefetch !== p or: { freed }) { ^this };
 		entry[\requested] = reply[\end];
@@ -431,6 +421,15 @@ Breather {
 				inspiration[\estimated] = false;
 			};
 		};
+	}
+
+	// Nothing more to say: the queue, the text being spoken and the group asked for go, and
+	// the sidecar may forget their texts.
+	prDropTexts {
+		([current] ++ queue.asArray).do { |entry| entry !? { sidecar.forget(entry[\id]) } };
+		queue.clear;
+		current = nil;
+		this.prDropPrefetch;
 	}
 
 	prDropPrefetch {

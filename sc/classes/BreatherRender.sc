@@ -65,10 +65,8 @@ BreatherRender {
 				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
 			cond.waitFor(31, { reply.notNil or: { failed.notNil } });
 			if(reply.notNil) {
-				groups.add((status: reply[3].asString, start: reply[4], end: reply[5], syllables: reply[6],
-					spoken: reply[8].asString, path: reply[9].asString, duration: reply[10],
-					speechStart: reply[11], speechEnd: reply[12]));
-				offset = reply[5];
+				groups.add(BreatherSidecar.groupReply(reply));
+				offset = groups.last[\end];
 			} { failed = failed ? "no answer from the sidecar" };
 		};
 		sidecar.forget(textId);

@@ -18,7 +18,7 @@ BreatherRig {
 	*soundsDir { ^PathName(this.filenameSymbol.asString).pathOnly +/+ "../../sounds" }
 
 	// Call from a Routine. Returns nil when it worked, or a message saying what did not.
-	build { |nosePath, mouthPath, low, epochLatency|
+	build { |nosePath, mouthPath, low, latency|
 		var cond = CondVar.new, loaded = 0;
 		[nosePath, mouthPath].do { |path|
 			if(File.exists(path).not) { ^"breath sample % does not exist".format(path) };
@@ -32,7 +32,7 @@ BreatherRig {
 		if(noseBuf.numFrames.isNil or: { mouthBuf.numFrames.isNil }) {
 			this.free; ^"the breath samples could not be read"
 		};
-		this.buildNodes(low, Main.elapsedTime, epochLatency);
+		this.buildNodes(low, Main.elapsedTime, latency);
 		server.sync;
 		^nil
 	}

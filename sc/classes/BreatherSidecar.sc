@@ -124,6 +124,13 @@ BreatherSidecar {
 
 	forget { |textId| this.request('/breather/text/forget', [textId], nil, nil) }
 
+	// A /breather/group/reply message as an Event (see python/PROTOCOL.md).
+	*groupReply { |msg|
+		^(status: msg[3].asString, start: msg[4], end: msg[5], syllables: msg[6],
+			break: msg[7].asString, spoken: msg[8].asString, path: msg[9].asString, duration: msg[10],
+			speechStart: msg[11], speechEnd: msg[12], message: msg[13].asString)
+	}
+
 	*checksum { |bytes|
 		var a = 1, b = 0;
 		bytes.do { |byte|

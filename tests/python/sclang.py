@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import socket
 import subprocess
 import tempfile
@@ -13,20 +12,9 @@ from pathlib import Path
 from pythonosc.osc_message_builder import OscMessageBuilder
 from pythonosc.osc_packet import OscPacket
 
+from breather.takes import free_port, sclang_command, sclang_env
+
 ROOT = Path(__file__).parents[2]
-
-
-def sclang_command(script: Path, config_dir: Path) -> list[str]:
-    config = config_dir / "sclang_conf.yaml"
-    config.write_text(f"includePaths:\n    - {ROOT / 'sc'}\nexcludePaths: []\npostInlineWarnings: false\n")
-    return ["sclang", "-l", str(config), str(script)]
-
-
-def sclang_env(extra: dict[str, str]) -> dict[str, str]:
-    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", **extra}
-    if os.geteuid() == 0:
-        env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"
-    return env
 
 
 def start_sclang(script: Path, extra_env: dict[str, str]) -> tuple[subprocess.Popen, tempfile.TemporaryDirectory]:
@@ -35,12 +23,6 @@ def start_sclang(script: Path, extra_env: dict[str, str]) -> tuple[subprocess.Po
     proc = subprocess.Popen(sclang_command(script, Path(tmp.name)), env=sclang_env(extra_env),
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     return proc, tmp
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def run_mirrored(text: str, timeout: float = 150) -> tuple[list[tuple[float, str, list]], list | None, str]:

@@ -41,17 +41,28 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def run_sclang(script: str, env: dict[str, str], work: Path, limit: float) -> str:
+def sclang_command(script: Path, work: Path) -> list[str]:
+    """sclang on a script, with a language configuration (in `work`) holding only sc/."""
     config = work / "sclang_conf.yaml"
     config.write_text(f"includePaths:\n    - {SC_DIR}\nexcludePaths: []\npostInlineWarnings: false\n")
-    full_env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "BREATHER_WORK": str(work), **env}
+    return ["sclang", "-l", str(config), str(script)]
+
+
+def sclang_env(extra: dict[str, str]) -> dict[str, str]:
+    """The environment of a headless sclang (Qt offscreen; no sandbox when root)."""
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", **extra}
     if hasattr(os, "geteuid") and os.geteuid() == 0:
-        full_env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"
+        env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"
+    return env
+
+
+def run_sclang(script: str, env: dict[str, str], work: Path, limit: float) -> str:
     if shutil.which("sclang") is None:
         raise TakeError("sclang is not installed (make setup installs supercollider-language)")
+    command = ["timeout", "--kill-after=5", str(int(limit)), *sclang_command(SC_DIR / "scripts" / script, work)]
+    full_env = sclang_env({"BREATHER_WORK": str(work), **env})
     try:
-        result = subprocess.run(["timeout", "--kill-after=5", str(int(limit)), "sclang", "-l", str(config),
-                                 str(SC_DIR / "scripts" / script)], env=full_env, stdin=subprocess.DEVNULL,
+        result = subprocess.run(command, env=full_env, stdin=subprocess.DEVNULL,
                                 capture_output=True, text=True, errors="replace")
     except OSError as error:
         raise TakeError(f"could not run sclang: {error}") from None
@@ -77,7 +88,7 @@ def check_output_dir(out: Path) -> None:
         raise TakeError(f"cannot write to {out}: {error.strerror or error}", 2) from None
 
 
-def _move_into_place(work: Path, out: Path, paths: list[Path]) -> list[Path]:
+def _move_into_place(out: Path, paths: list[Path]) -> list[Path]:
     placed = []
     for path in paths:
         target = out / path.name
@@ -112,20 +123,20 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
         threading.Thread(target=report.load_plotting, daemon=True).start()
         with _sidecar(port):
             run_sclang("render.scd", env, work, limit=600 + sum(len(t) for _, t in texts) / 20)
-        finished = [_finish(work / f"take-{i}", name, work, stems, text) for i, (name, text) in enumerate(texts)]
-        return _move_into_place(work, out, [path for paths in finished for path in paths])
+        finished = [_finish(work / f"take-{i}", name, stems, text) for i, (name, text) in enumerate(texts)]
+        return _move_into_place(out, [path for paths in finished for path in paths])
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
 
-def _finish(work: Path, name: str, out: Path, stems: bool, text: str) -> list[Path]:
-    """The four files (and the stems) of the take BreatherRender wrote into `work`, in `out`."""
+def _finish(work: Path, name: str, stems: bool, text: str) -> list[Path]:
+    """The four files (and the stems) of the take BreatherRender wrote into `work`, beside it."""
     take = report.take_from_render(name, text, work, stems)
     files = report.write_take(work, take, sound=None if stems else work / "take.wav")
     if stems:
         os.replace(work / "stems.wav", work / f"{name}-stems.wav")
         files.append(work / f"{name}-stems.wav")
-    return _move_into_place(work, out, files)
+    return files
 
 
 def finish_render(work: Path, name: str, out: Path, stems: bool = False) -> list[Path]:
@@ -138,7 +149,7 @@ def finish_render(work: Path, name: str, out: Path, stems: bool = False) -> list
         raise TakeError(f"{work} holds no render: {error}", 2) from None
     check_output_dir(out)
     try:
-        return _finish(work, name, out, stems, text)
+        return _move_into_place(out, _finish(work, name, stems, text))
     except (OSError, RuntimeError, ValueError) as error:
         raise TakeError(f"{work} holds no complete render: {error}", 2) from None
 
@@ -179,6 +190,6 @@ def demo(text: str, out: Path, name: str = "demo") -> list[Path]:
         summary = re.search(r"DEMO-OK (.*)", output)
         if summary:
             print(f"breather: {summary.group(1)}")
-        return _move_into_place(work, out, files)
+        return _move_into_place(out, files)
     finally:
         shutil.rmtree(work, ignore_errors=True)
