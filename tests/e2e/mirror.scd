@@ -13,7 +13,7 @@ Routine {
 	if(booted.not) { "E2E: server did not boot".postln; 1.exit };
 	b = Breather(s, \e2e, sidecarPort: sidecarPort);
 	b.whenReady { cond.signalAll };
-	cond.waitFor(40, { b.ready or: { b.state == \failed } });
+	cond.waitFor(40, { b.ready or: { b.status == \failed } });
 	if(b.ready.not) { "E2E: character not ready".postln; 1.exit };
 	b.addClient(NetAddr("127.0.0.1", clientPort));
 	"E2E LANGPORT %".format(NetAddr.langPort).postln;

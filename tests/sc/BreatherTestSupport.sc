@@ -37,7 +37,7 @@ BreatherTestSupport {
 	*character { |server, name, sidecarPort, params, limit = 40|
 		var cond = CondVar.new, b = Breather(server, name, params, sidecarPort);
 		b.whenReady { cond.signalAll };
-		cond.waitFor(limit, { b.ready or: { b.state == \failed } });
+		cond.waitFor(limit, { b.ready or: { b.status == \failed } });
 		^if(b.ready) { b } { b.free; nil }
 	}
 

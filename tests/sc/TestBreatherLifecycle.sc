@@ -76,7 +76,7 @@ TestBreatherLifecycle : UnitTest {
 		server.quit({ quit = true; cond.signalAll });
 		cond.waitFor(10, { quit });
 		cond.waitFor(1);
-		this.assertEquals(b.state, \offline, "with the server gone, the character is offline");
+		this.assertEquals(b.status, \offline, "with the server gone, the character is offline");
 		this.assert(b.ready.not, "and not ready");
 		server.boot;
 		cond.waitFor(40, { b.ready });

@@ -5,7 +5,8 @@ The mirror synth samples the 7-channel control bus `rate` times a second and sen
 frame to the language (SendReply); this forwards it to every client as
 /breather/<name>/frame: a frame counter (int), the time of the frame in seconds since the
 character started (on the server's sample clock: counter / rate), then lung, thorax,
-abdomen, neck, nostril, mouth and the state (0 idle, 1 inspiration, 2 expiration, 3 hold). Events (state changes, breath groups) go to the clients as bundles
+abdomen, neck, nostril, mouth and the state (its code in BreatherProtocol.stateNames).
+Events (state changes, breath groups, the character's status) go to the clients as bundles
 time-tagged with the moment the server acts on them. A client asks for the schema at
 /breather/<name>/handshake and gets /breather/<name>/handshake/reply.
 */
@@ -51,6 +52,13 @@ BreatherMirror {
 			this.send(this.path("frame"), [lastCounter, timeBase + ((count - 1) / rate)] ++ values);
 			this.changed(\frame, lastCounter, timeBase + ((count - 1) / rate), values);
 		}, '/breather/frame', server.addr, argTemplate: [nodeID]).fix;
+	}
+
+	// The mirror synth was made again with the same node ID (after Cmd-.), starting
+	// `startsAt` seconds after the character's start: its counter starts again from 1.
+	restart { |startsAt|
+		counterBase = lastCounter;
+		timeBase = startsAt;
 	}
 
 	send { |path, args|

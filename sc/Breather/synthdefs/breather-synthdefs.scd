@@ -3,7 +3,7 @@
 // edit this file and run Breather.loadSynthDefs(s) again, live, without recompiling.
 //
 // breatherControl  one per character: writes lung, thorax, abdomen, neck, nostril, mouth and
-//                  the state (0 idle, 1 inspiration, 2 expiration, 3 hold) to a 7-channel
+//                  the state (its code in BreatherProtocol.stateNames) to a 7-channel
 //                  audio bus; the state comes in the same bundles as the ramps, so frames
 //                  carry it in step with the values. The lung follows the paper's linear functions:
 //                  a slew limiter climbs to `target` at `up` per second (volumeLung /
@@ -15,6 +15,9 @@
 // breatherBreath   one inspiration sound: the nose and mouth samples, each at its own
 //                  loudness, under one trapezoid envelope.
 // breatherSpeech   one utterance from the sidecar's WAV, from its first voiced frame.
+//                  Both players fade out over `fade` s and free themselves when `gate` goes
+//                  to 0 (Breather.stop sends both, from BreathPlanner.stopFade): no click.
+//                  The fade starts at full level, so the first sample is not delayed.
 // breatherMirror   samples the control bus at `rate` and sends it to the language.
 // breatherStem     (offline) copies the speech to its own output channel.
 // breatherFrames   (offline) writes the control values at each frame time into a buffer.
@@ -22,6 +25,8 @@
 	SynthDef(\breatherControl, { |out = 0, speechBus = 0, volumeThorax = 0.3, volumeAbdomen = 0.3,
 		neck = 3, flare = 0.18, mouthOpen = 0.42, openAttack = 0.15, openSustain = 0.3,
 		openRelease = 0.15, jaw = 4|
+		// jaw: the mouth's opening per unit of the speech's amplitude: a follower level of
+		// 1 / jaw (0.25, a loud syllable after the speech gain) opens it fully.
 		var target = \target.ar(0), up = \up.ar(1), down = \down.ar(1);
 		var lung = Slew.ar(target, up, down);
 		var breath = lung / 0.2;
@@ -32,15 +37,17 @@
 	}),
 
 	SynthDef(\breatherBreath, { |out = 0, noseBuf = 0, mouthBuf = 0, noseAmp = 0.15, mouthAmp = 0.35,
-		attack = 0.15, sustain = 0.3, release = 0.15, offset = 0, pan = 0|
-		var env = EnvGen.ar(Env([0, 1, 1, 0], [attack, sustain, release]), doneAction: Done.freeSelf);
+		attack = 0.15, sustain = 0.3, release = 0.15, offset = 0, pan = 0, gate = 1, fade = 0.01|
+		var env = EnvGen.ar(Env([0, 1, 1, 0], [attack, sustain, release]), doneAction: Done.freeSelf)
+			* EnvGen.ar(Env.cutoff(fade), gate, doneAction: Done.freeSelf);
 		var nose = PlayBuf.ar(1, noseBuf, BufRateScale.kr(noseBuf), startPos: offset * BufSampleRate.kr(noseBuf));
 		var mouth = PlayBuf.ar(1, mouthBuf, BufRateScale.kr(mouthBuf), startPos: offset * BufSampleRate.kr(mouthBuf));
 		Out.ar(out, Pan2.ar((nose * noseAmp) + (mouth * mouthAmp), pan) * env);
 	}),
 
-	SynthDef(\breatherSpeech, { |out = 0, speechBus = 0, buf = 0, startPos = 0, amp = 0.7, pan = 0|
-		var sig = PlayBuf.ar(1, buf, BufRateScale.kr(buf), startPos: startPos, doneAction: Done.freeSelf) * amp;
+	SynthDef(\breatherSpeech, { |out = 0, speechBus = 0, buf = 0, startPos = 0, amp = 0.7, pan = 0, gate = 1, fade = 0.01|
+		var sig = PlayBuf.ar(1, buf, BufRateScale.kr(buf), startPos: startPos, doneAction: Done.freeSelf) * amp
+			* EnvGen.ar(Env.cutoff(fade), gate, doneAction: Done.freeSelf);
 		Out.ar(out, Pan2.ar(sig, pan));
 		Out.ar(speechBus, sig);
 	}),

@@ -18,6 +18,9 @@ speech.
 */
 BreathParams {
 	classvar <specs, <abstractKeys, <lowLevelKeys, <extraKeys, <units, <presets;
+	// urgencyLimit is this many times lengthUtterance, in characters: the paper's rule, shared
+	// with the sidecar's command line (breather.protocol.URGENCY_FACTOR, held together by a test).
+	classvar <urgencyFactor = 2;
 	var values, pins;
 
 	*initClass {
@@ -34,16 +37,17 @@ BreathParams {
 			\prosodyRate -> ControlSpec(0.5, 2.5, \exp, 0, 1),
 			\amplitudeNeckMotion -> ControlSpec(0, 15, \lin, 0, 3),
 			\normSyllables -> ControlSpec(0.2, 10, \exp, 0, 1.8),
-			// Low-level parameters, computed by Equation 1 unless pinned.
-			\amplitudeSoundNose -> ControlSpec(0, 1, \lin, 0, 0.15),
-			\amplitudeSoundMouth -> ControlSpec(0, 1, \lin, 0, 0.35),
-			\amplitudeNostrilFlare -> ControlSpec(0, 1, \lin, 0, 0.18),
-			\amplitudeMouthOpen -> ControlSpec(0, 1, \lin, 0, 0.42),
-			\volumeAbdomen -> ControlSpec(0, 2, \lin, 0, 0.3),
-			\volumeThorax -> ControlSpec(0, 2, \lin, 0, 0.3),
-			\lengthUtterance -> ControlSpec(1, 500, \exp, 0, 13.9),
-			\lengthInspiration -> ControlSpec(0.1, 3, \exp, 0, 0.6),
-			\urgencyLimit -> ControlSpec(0, 2000, \lin, 0, 27.9),
+			// Low-level parameters, computed by Equation 1 unless pinned; their defaults are set
+			// below, from Equation 1 on the defaults above.
+			\amplitudeSoundNose -> ControlSpec(0, 1, \lin, 0),
+			\amplitudeSoundMouth -> ControlSpec(0, 1, \lin, 0),
+			\amplitudeNostrilFlare -> ControlSpec(0, 1, \lin, 0),
+			\amplitudeMouthOpen -> ControlSpec(0, 1, \lin, 0),
+			\volumeAbdomen -> ControlSpec(0, 2, \lin, 0),
+			\volumeThorax -> ControlSpec(0, 2, \lin, 0),
+			\lengthUtterance -> ControlSpec(1, 500, \exp, 0),
+			\lengthInspiration -> ControlSpec(0.1, 3, \exp, 0),
+			\urgencyLimit -> ControlSpec(0, 2000, \lin, 0),
 			// Beyond the paper: quiet breathing when nothing is said.
 			\tidalRate -> ControlSpec(4, 40, \exp, 0, 14),
 			\tidalVolume -> ControlSpec(0.02, 0.3, \exp, 0, 0.1)
@@ -73,6 +77,7 @@ BreathParams {
 			\asthmatic -> [\capacityLung, 40, \lengthInspiration, 1.0, \amplitudeBreathingSound, 0.8, \tidalRate, 20],
 			\loud -> [\speakingLoudness, 2.5, \capacityLung, 80, \amplitudeBreathingSound, 0.7]
 		];
+		lowLevelKeys.do { |key| specs[key].default = this.new.lowLevel[key] };
 	}
 
 	// Parameters from a preset (a name in `presets`), then pairs on top of it.
@@ -93,6 +98,15 @@ BreathParams {
 				Error("BreathParams: % = % is outside %..%".format(key, value, spec.minval, spec.maxval)).throw
 			};
 		};
+	}
+
+	// A BreathParams from what a user may give: nil (the defaults), a BreathParams, or pairs.
+	*from { |params|
+		^case
+		{ params.isNil } { this.new }
+		{ params.isKindOf(BreathParams) } { params }
+		{ params.isArray } { this.new(*params) }
+		{ Error("Breather: params must be a BreathParams or name-value pairs, not %".format(params.class.name)).throw }
 	}
 
 	*new { |... pairs|
@@ -170,12 +184,12 @@ BreathParams {
 			volumeThorax: (1 - thoraxVsAbdomen) * capacity / 100,
 			lengthUtterance: lengthUtterance,
 			lengthInspiration: capacity / 100,
-			urgencyLimit: lengthUtterance * 2
+			urgencyLimit: lengthUtterance * urgencyFactor
 		);
 		pins.keysValuesDo { |key, value| result[key] = value };
 		// urgencyLimit follows a pinned lengthUtterance unless it is pinned itself.
 		if(pins[\lengthUtterance].notNil and: { pins[\urgencyLimit].isNil }) {
-			result[\urgencyLimit] = result[\lengthUtterance] * 2
+			result[\urgencyLimit] = result[\lengthUtterance] * urgencyFactor
 		};
 		// The independent parameters travel with the low-level ones.
 		[\speakingLoudness, \prosodyRate, \amplitudeNeckMotion, \tidalRate, \tidalVolume].do { |key|

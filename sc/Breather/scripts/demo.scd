@@ -1,6 +1,6 @@
 // The real-time demo, run by `breather demo`: a character on a server of its own reads
 // $BREATHER_TEXT_FILE aloud, through JACK; this records what is played (demo.wav), every
-// mirrored frame (demo-frames.csv) and the timeline of its breath groups (timeline.tsv)
+// mirrored frame (frames.tsv: numbers only; `breather demo` writes the CSV) and the timeline of its breath groups (timeline.tsv)
 // into $BREATHER_WORK. Times are seconds from the start of the recording.
 (
 var fail = { |message| ("BREATHER-ERROR " ++ message).postln; 1.exit };
@@ -16,14 +16,14 @@ Routine {
 	if(booted.not) { fail.("the server did not boot (is JACK running?)") };
 	b = Breather(s, \demo, sidecarPort: sidecarPort);
 	b.whenReady { cond.signalAll };
-	cond.waitFor(40, { b.ready or: { b.state == \failed } });
+	cond.waitFor(40, { b.ready or: { b.status == \failed } });
 	if(b.ready.not) { fail.("the character did not start: %".format(b.failure)) };
 	buf = Buffer.alloc(s, 65536, 2);
 	s.sync;
 	buf.write(work +/+ "demo.wav", "wav", "int16", 0, 0, true);
 	s.sync;
-	frames = File(work +/+ "demo-frames.csv", "w");
-	frames.write("time,state,lung,thorax,abdomen,neck,nostril,mouth,frame\n");
+	frames = File(work +/+ "frames.tsv", "w");
+	frames.write((["frame", "time"] ++ BreatherMirror.valueNames).join($\t) ++ "\n");
 	t = Main.elapsedTime;
 	recStart = t - b.epoch;
 	recorder = Synth.basicNew(\breatherRecord, s);
@@ -31,8 +31,7 @@ Routine {
 	watcher = { |who, what, counter, time, values|
 		var at = time - recStart;
 		if(what == \frame and: { at >= 0 }) {
-			frames.write("%,%,%,%\n".format(at.asStringPrec(9), #[\idle, \inspiration, \expiration, \hold].clipAt(values[6].round.asInteger),
-				values[0..5].collect { |v| v.asStringPrec(7) }.join($,), counter));
+			frames.write(([counter, at] ++ values).collect { |x| if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n");
 		};
 	};
 	b.mirror.addDependant(watcher);

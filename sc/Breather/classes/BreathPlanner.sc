@@ -1,0 +1,163 @@
+/*
+BreathPlanner: turns breath groups and parameters into a timeline and timed server messages.
+
+It has no state and does no I/O, so the real-time player (Breather) and the offline
+renderer (BreatherRender) build the same timeline and the same messages from the same
+plan: one planner, two players. A plan is an Event of durations and levels; `step` places
+it in time (inspiration, expiration, end); the messages are what the server gets at each of
+those moments and at each turn of quiet (tidal) breathing. Node, bus and buffer numbers come
+in an Event `ids`: (players, control, breathNode, speechNode, speechBuf, noseBuf, mouthBuf,
+out, speechBus); `players` is the group the breath sounds and speech play in.
+
+Lung volume is the share of vital capacity breathed in above the end of the last breath.
+The paper leaves its dependence on the coming speech open; `volumeLung` takes it from
+physiology.md: young adults use 10-20% of vital capacity per breath group, more before
+longer groups, and louder speech starts from higher volumes. So a group of 3 s of speech
+takes 0.145, 1 s 0.075, 8 s 0.32, all scaled by speakingLoudness ** 0.25, within 0.05..0.4.
+*/
+BreathPlanner {
+	// The speech estimate, shared with the sidecar (breather.protocol, held together by a test).
+	classvar <secondsPerSyllable = 0.215, <defaultRate = 175;
+	// volumeLung = (base + perSecond * lengthSpeech) * loudness ** loudnessExponent, within volumeRange.
+	classvar <volumeBase = 0.04, <volumePerSecond = 0.035, <loudnessExponent = 0.25, <volumeRange = #[0.05, 0.4];
+	// The TTS renders at full volume; loudness is the server's gain, sqrt so that twice as
+	// loud is not twice the amplitude, and bounded so that loud voices do not clip.
+	classvar <ttsVolume = 1.0, <speechGain = 0.7, <maxSpeechGain = 1.5;
+	// Each inspiration starts its breath samples `breathOffsetStep` s further in, wrapping
+	// within the samples' first `breathOffsetRange` s, so that no two breaths in a row sound alike.
+	classvar <breathOffsetStep = 0.37, <breathOffsetRange = 2.5;
+	// Deeper breaths sound louder: loudness = sqrt(volume / typicalBreath), within breathLoudnessRange.
+	classvar <typicalBreath = 0.15, <breathLoudnessRange = #[0.5, 1.6];
+	// Nostrils and mouth open on a trapezoid: these shares of the inspiration.
+	classvar <openShape = #[0.25, 0.5, 0.25];
+	// Quiet breathing: about 40% of each cycle inspiring (physiology.md, against 10% in speech).
+	classvar <tidalInShare = 0.4;
+	// After `stop`: the lung falls back at this many VC per second (under half a second from
+	// any speech breath), and the sounds fade over stopFade s: long enough not to click,
+	// short enough to sound like a cut.
+	classvar <restRate = 1, <stopFade = 0.01;
+
+	*volumeLung { |lengthSpeech, low|
+		var loudness = (low[\speakingLoudness] ? 1) ** loudnessExponent;
+		^((volumeBase + (volumePerSecond * lengthSpeech.max(0))) * loudness).clip(*volumeRange)
+	}
+
+	*ratePerMinute { |low| ^defaultRate * (low[\prosodyRate] ? 1) }
+
+	// Speech length when the sidecar could not measure it, from the syllable budget.
+	*estimatedSpeech { |syllables, low| ^syllables * secondsPerSyllable / (low[\prosodyRate] ? 1) }
+
+	*speechAmp { |low| ^(speechGain * (low[\speakingLoudness] ? 1).sqrt).min(maxSpeechGain) }
+
+	// The arguments of a /breather/group request (BreatherProtocol), after its id and reply port.
+	*groupRequestArgs { |textId, offset, low, markers = "", lang = "", voice = ""|
+		^[textId, offset, low[\lengthUtterance], low[\urgencyLimit], markers, lang, this.ratePerMinute(low), ttsVolume, voice]
+	}
+
+	// The plan for one group. `group` holds what the sidecar said: status, duration,
+	// speechStart, speechEnd (seconds in the file), syllables. `index` counts groups, and
+	// varies where the breath samples start.
+	*groupPlan { |group, low, index = 0|
+		var measured = group[\status] == "ok";
+		var lengthSpeech = if(measured) { group[\speechEnd] - group[\speechStart] } {
+			group[\duration] ?? { this.estimatedSpeech(group[\syllables] ? low[\lengthUtterance], low) }
+		};
+		var volume = this.volumeLung(lengthSpeech, low);
+		^(
+			lengthInspiration: low[\lengthInspiration],
+			lengthSpeech: lengthSpeech.max(0.01),
+			volumeLung: volume,
+			measured: measured,
+			speechStart: if(measured) { group[\speechStart] } { 0 },
+			fileDuration: if(measured) { group[\duration] } { 0 },
+			speechAmp: this.speechAmp(low),
+			breathOffset: (index * breathOffsetStep) % breathOffsetRange,
+			breathLoudness: (volume / typicalBreath).sqrt.clip(*breathLoudnessRange)
+		)
+	}
+
+	// An inspiration begun before the group is known: the budget, spoken at the rate.
+	*estimatedPlan { |low, index = 0|
+		^this.groupPlan((status: "estimated", syllables: low[\lengthUtterance]), low, index)
+	}
+
+	// Where a plan falls in time when its inspiration begins at `time`: the one timeline
+	// step of both players. A held breath moves the `expiration` later.
+	*step { |plan, time, expiration|
+		expiration = expiration ?? { time + plan[\lengthInspiration] };
+		^(inspiration: time, expiration: expiration, end: expiration + plan[\lengthSpeech])
+	}
+
+	*tidalPlan { |low|
+		var period = 60 / low[\tidalRate];
+		^(period: period, inspiration: tidalInShare * period, expiration: (1 - tidalInShare) * period,
+			volume: low[\tidalVolume])
+	}
+
+	*controlSettings { |low|
+		^[\volumeThorax, low[\volumeThorax], \volumeAbdomen, low[\volumeAbdomen],
+			\neck, low[\amplitudeNeckMotion], \flare, low[\amplitudeNostrilFlare],
+			\mouthOpen, low[\amplitudeMouthOpen]]
+	}
+
+	*inspirationMessages { |plan, low, ids|
+		var length = plan[\lengthInspiration];
+		var ramp = openShape * length;
+		var messages = [
+			[\n_set, ids[\control], \target, plan[\volumeLung], \up, plan[\volumeLung] / length,
+				\openAttack, ramp[0], \openSustain, ramp[1], \openRelease, ramp[2], \t_open, 1,
+				\phase, BreatherProtocol.stateCode(\inspiration)]
+				++ this.controlSettings(low)
+		];
+		if(ids[\breathNode].notNil) {
+			messages = messages.add([\s_new, \breatherBreath, ids[\breathNode], 0, ids[\players],
+				\out, ids[\out], \noseBuf, ids[\noseBuf], \mouthBuf, ids[\mouthBuf],
+				\noseAmp, low[\amplitudeSoundNose] * plan[\breathLoudness],
+				\mouthAmp, low[\amplitudeSoundMouth] * plan[\breathLoudness],
+				\attack, ramp[0], \sustain, ramp[1], \release, ramp[2], \offset, plan[\breathOffset]]);
+		};
+		^messages
+	}
+
+	// A correction during an inspiration begun on an estimate: reach the measured volume
+	// by the end of the inspiration, from where the lung is `elapsed` seconds in.
+	*adjustMessages { |estimate, plan, elapsed, ids|
+		var now = (estimate[\volumeLung] / estimate[\lengthInspiration] * elapsed).min(estimate[\volumeLung]);
+		var left = (plan[\lengthInspiration] - elapsed).max(0.01);
+		var rate = ((plan[\volumeLung] - now).abs / left).max(0.001);
+		^[[\n_set, ids[\control], \target, plan[\volumeLung], \up, rate, \down, rate]]
+	}
+
+	*expirationMessages { |plan, ids|
+		var messages = [[\n_set, ids[\control], \target, 0, \down, plan[\volumeLung] / plan[\lengthSpeech],
+			\phase, BreatherProtocol.stateCode(\expiration)]];
+		if(plan[\measured] and: { ids[\speechNode].notNil }) {
+			messages = messages.add([\s_new, \breatherSpeech, ids[\speechNode], 0, ids[\players],
+				\out, ids[\out], \speechBus, ids[\speechBus], \buf, ids[\speechBuf],
+				\startPos, plan[\speechFrame] ? 0, \amp, plan[\speechAmp]]);
+		};
+		^messages
+	}
+
+	*tidalInMessages { |tidal, ids|
+		^[[\n_set, ids[\control], \target, tidal[\volume], \up, tidal[\volume] / tidal[\inspiration],
+			\phase, BreatherProtocol.stateCode(\idle)]]
+	}
+
+	*tidalOutMessages { |tidal, ids|
+		^[[\n_set, ids[\control], \target, 0, \down, tidal[\volume] / tidal[\expiration]]]
+	}
+
+	// After a stop: the sounds fade out and free themselves, the lung goes back to rest.
+	*stopMessages { |ids|
+		^[[\n_set, ids[\players], \gate, 0, \fade, stopFade]] ++ this.restMessages(ids)
+	}
+
+	*restMessages { |ids|
+		^[[\n_set, ids[\control], \target, 0, \down, restRate, \phase, BreatherProtocol.stateCode(\idle)]]
+	}
+
+	*holdMessages { |ids| ^[[\n_set, ids[\control], \phase, BreatherProtocol.stateCode(\hold)]] }
+
+	*idleMessages { |ids| ^[[\n_set, ids[\control], \phase, BreatherProtocol.stateCode(\idle)]] }
+}

@@ -1,0 +1,229 @@
+/*
+BreatherLedger: what one character has to say, and how far it has got.
+
+It owns the queue of texts, the record of what has been spoken (a byte offset into each
+text: the end of the last group whose expiration began), the one group asked for ahead
+(the prefetch) and the speech buffers loaded for it. It hands texts to the sidecar, asks
+for the next group while one is spoken, loads the group's WAV into a buffer, and then
+calls `onReady` with the group: the character (Breather) decides when it is breathed and
+spoken, and calls `spoken` when its expiration begins. A text the sidecar refuses is
+dropped with an error and `onDropped` is called. Because the offsets are kept here, a
+sidecar or a server that dies and comes back resumes at the first group not yet spoken:
+nothing is lost or doubled.
+
+A group is an Event: entry (its text), offset (where it was asked from), args (the
+request's arguments), reply (the sidecar's answer, an Event), buffer, ready.
+*/
+BreatherLedger {
+	// After a timeout or a busy sidecar, the next try: soon, but not a flood.
+	classvar <retryDelay = 0.5;
+	var <server, <sidecar, <>requestArgs, <>onReady, <>onDropped, <>name;
+	var <queue, <current, <prefetch, buffers, textCounter = 0, <>running = false, <freed = false;
+
+	*new { |server, sidecar, name| ^super.newCopyArgs(server, sidecar).init(name) }
+
+	init { |argName|
+		name = argName;
+		queue = List.new;
+		buffers = IdentitySet.new;
+	}
+
+	add { |string|
+		var entry;
+		textCounter = textCounter + 1;
+		entry = (id: "%-%-%".format(name, thisProcess.pid, textCounter), string: string, size: string.size,
+			offset: 0, requested: 0, sent: false);
+		queue.add(entry);
+		if(running) { this.prSend(entry) };
+		^entry
+	}
+
+	hasText { ^current.notNil or: { queue.notEmpty } }
+
+	ready { ^prefetch.notNil and: { prefetch[\ready] } }
+
+	// Start (or start again): hand every text not yet handed over, then ask for a group.
+	start {
+		running = true;
+		this.entries.do { |entry| if(entry[\sent].not) { this.prSend(entry) } };
+		this.pump;
+	}
+
+	entries { ^([current] ++ queue.asArray).select(_.notNil) }
+
+	// Keep one group asked for ahead.
+	pump {
+		if(running.not or: { freed }) { ^this };
+		if(current.isNil and: { queue.notEmpty }) { current = queue.removeAt(0) };
+		if(current.notNil and: { current[\sent] } and: { prefetch.isNil } and: { current[\requested] < current[\size] }) {
+			this.prRequest(current);
+		};
+	}
+
+	// The ready group's expiration has begun: its text counts as spoken. Returns the group.
+	spoken {
+		var group = prefetch, entry = group[\entry];
+		prefetch = nil;
+		entry[\offset] = group[\reply][\end];
+		this.prTextDone(entry);
+		this.pump;
+		^group
+	}
+
+	// Free a group's speech buffer at `time`, when the server has played it.
+	releaseBuffer { |buf, time|
+		SystemClock.schedAbs(time, { this.prFreeBuffer(buf); nil });
+	}
+
+	// Nothing more to say: the texts go, and the sidecar may forget them.
+	clear {
+		this.entries.do { |entry| sidecar.forget(entry[\id]) };
+		queue.clear;
+		current = nil;
+		this.dropPrefetch;
+	}
+
+	// The group asked for is not wanted: ask again from where it started.
+	rewind {
+		prefetch !? { |p| p[\entry][\requested] = p[\offset] };
+		this.dropPrefetch;
+	}
+
+	dropPrefetch {
+		var p = prefetch;
+		prefetch = nil;
+		p !? {
+			sidecar.cancel(p[\id]);
+			p[\buffer] !? { |buf| this.prFreeBuffer(buf) };
+		};
+	}
+
+	// Parameters changed: a group asked for with other ones is not the group they give.
+	argsChanged {
+		if(prefetch.notNil and: { prefetch[\args] != requestArgs.value(prefetch[\entry], prefetch[\offset]) }) {
+			this.rewind;
+			this.pump;
+		};
+	}
+
+	// The sidecar restarted and holds no text: hand them over again, ask again.
+	sidecarRestarted {
+		this.entries.do { |entry| entry[\sent] = false; this.prSend(entry) };
+		if(prefetch.notNil and: { prefetch[\reply].isNil }) { this.rewind };
+	}
+
+	// The server went away with its buffers: forget them, and ask again for a group not spoken.
+	serverLost {
+		running = false;
+		prefetch !? { |p| p[\buffer] = nil; p[\entry][\requested] = p[\offset] };
+		prefetch = nil;
+		buffers.clear;
+	}
+
+	// After Cmd-.: the nodes are gone, so the buffers may go now.
+	freeBuffers { |time|
+		buffers.copy.do { |buf| if(time.isNil) { this.prFreeBuffer(buf) } { this.releaseBuffer(buf, time) } };
+	}
+
+	free { |time|
+		freed = true;
+		running = false;
+		this.clear;
+		this.freeBuffers(time);
+	}
+
+	prSend { |entry|
+		sidecar.sendText(entry[\id], entry[\string], {
+			entry[\sent] = true;
+			this.pump;
+		}, { |code, message|
+			case
+			{ code == \timeout or: { code == "busy" } } {
+				// Slow, busy or restarting: its watcher restarts it if need be.
+				SystemClock.sched(retryDelay, { if(freed.not and: { this.entries.includes(entry) }) { this.prSend(entry) }; nil });
+			}
+			{ this.prDrop(entry, "the sidecar did not take the text: %".format(message)) };
+		});
+	}
+
+	prRequest { |entry|
+		var p = (entry: entry, offset: entry[\requested], reply: nil, ready: false);
+		p[\args] = requestArgs.value(entry, p[\offset]);
+		prefetch = p;
+		p[\id] = sidecar.request('/breather/group', p[\args],
+			{ |reply| this.prOnGroup(p, reply) }, { |code, message| this.prOnGroupError(p, code, message) });
+	}
+
+	prOnGroup { |p, reply|
+		var entry = p[\entry];
+		if(prefetch !== p or: { freed }) { ^this };
+		entry[\requested] = reply[\end];
+		if(reply[\status] == "empty") {
+			// Only white space or markers: nothing to breathe for.
+			prefetch = nil;
+			entry[\offset] = reply[\end];
+			this.prTextDone(entry);
+			^this.pump
+		};
+		p[\reply] = reply;
+		if(reply[\status] == "ok") {
+			Buffer.read(server, reply[\path], action: { |buf|
+				if(prefetch === p and: { freed.not } and: { buf.numFrames.notNil }) {
+					p[\buffer] = buf;
+					buffers.add(buf);
+					this.prReady(p);
+				} {
+					buf.free;
+					if(prefetch === p and: { freed.not }) {
+						"Breather %: the server could not read %; speaking on an estimate".format(name, reply[\path]).warn;
+						reply[\status] = "estimated";
+						this.prReady(p);
+					};
+				};
+			});
+		} {
+			"Breather %: %; speaking on an estimate".format(name, reply[\message]).warn;
+			this.prReady(p);
+		};
+	}
+
+	prReady { |p| p[\ready] = true; onReady.value(p) }
+
+	prOnGroupError { |p, code, message|
+		if(prefetch !== p or: { freed }) { ^this };
+		prefetch = nil;
+		case
+		{ code == "unknown-text" } {
+			p[\entry][\sent] = false;
+			this.prSend(p[\entry]);
+		}
+		{ code == \timeout or: { code == "busy" } } {
+			SystemClock.sched(retryDelay, { this.pump; nil });
+		}
+		{ this.prDrop(p[\entry], "the sidecar refused a group (% %)".format(code, message)) };
+	}
+
+	// A text that no sidecar will take: say so, and go on with the next.
+	prDrop { |entry, why|
+		"Breather %: %; dropped the rest of the text (from byte %)".format(name, why, entry[\offset]).error;
+		queue.remove(entry);
+		sidecar.forget(entry[\id]);
+		if(current === entry) {
+			current = nil;
+			if(prefetch.notNil and: { prefetch[\entry] === entry }) { this.dropPrefetch };
+		};
+		onDropped.value(entry, why);
+		this.pump;
+	}
+
+	prTextDone { |entry|
+		if(entry[\offset] >= entry[\size]) {
+			sidecar.forget(entry[\id]);
+			if(current === entry) { current = nil };
+		};
+	}
+
+	prFreeBuffer { |buf|
+		if(buffers.includes(buf)) { buffers.remove(buf); buf.free };
+	}
+}

@@ -1,0 +1,231 @@
+/*
+BreatherRender: a take rendered offline, through NRT (Score.recordNRT): no audio device,
+no JACK.
+
+It asks the sidecar for every breath group of the text in turn, plans them with the same
+BreathPlanner as the real-time Breather, and writes one Score. The timeline is the one the
+real-time player would follow from its first inspiration (BreathPlanner.step), with each
+event moved to the nearest control block (the server acts on commands at block starts),
+so the take is exact: speech starts on the first sample of its expiration. Buses, buffers
+and nodes come from the allocators of a Server that never boots, and the character's nodes
+from BreatherRig's messages, as in real time. The Score writes the sound (`take.wav`,
+16-bit stereo), the seven control values at every frame time (`frames.wav`, one sample a
+frame, from a buffer), and with `stems` a float WAV of the sound, the lung and the speech
+alone at audio rate; `timeline.tsv` lists each group's offsets and times and `info.tsv` the
+frame and sample rates. `breather render` (or `*render`) turns these into the four files of
+a take (WAV, frames CSV, breaths JSON, plot).
+
+The sidecar keeps every WAV of the text until the render has read them: the text is
+forgotten only after NRT. A file missing anyway fails the render, loudly.
+*/
+BreatherRender {
+	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64;
+	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60;
+	var <groups, <timeline, textId;
+
+	*new { |text, dir, params, sidecarPort|
+		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
+		if(dir.isKindOf(String).not) { Error("BreatherRender: give a folder path").throw };
+		^super.newCopyArgs(text, dir, BreathParams.from(params), BreatherSidecar.forPort(sidecarPort))
+	}
+
+	// Render a take offline into `path` ++ ".wav", "-frames.csv", "-breaths.json" and ".png".
+	// `action` gets the paths, or nil and a message. Returns at once.
+	*render { |text, path, params, action, sidecarPort|
+		var name, dir, work, render;
+		if(path.isKindOf(String).not or: { path.isEmpty }) { Error("Breather.render: give a path, not %".format(path.asCompileString)).throw };
+		path = path.standardizePath;
+		name = PathName(path).fileName;
+		dir = PathName(path).pathOnly;
+		if(name.isEmpty) { Error("Breather.render: % names a folder, not a take".format(path.quote)).throw };
+		work = Platform.defaultTempDir +/+ "breather-render-%-%".format(thisProcess.pid, UniqueID.next);
+		render = this.new(text, work, params, sidecarPort);  // checks text and params
+		Routine {
+			var why = render.run;
+			if(why.notNil) {
+				("rm -rf" + work.shellQuote).unixCmd(postOutput: false);
+				action.value(nil, why);
+			} {
+				// Its output is posted: the paths, or what went wrong.
+				[BreatherSidecar.command, "report", work, "--name", name, "--out", dir].unixCmd({ |code|
+					("rm -rf" + work.shellQuote).unixCmd(postOutput: false);
+					if(code == 0) {
+						action.value([".wav", "-frames.csv", "-breaths.json", ".png"].collect { |suffix| path ++ suffix })
+					} { action.value(nil, "breather report failed (status %)".format(code)) };
+				}, true);
+			};
+		}.play(AppClock);
+	}
+
+	// Call from a Routine. Returns nil when the take, the frames and the timeline are
+	// written, or a message saying what went wrong (a full disk, a sidecar that failed).
+	run {
+		var why;
+		why = this.prWrite("text.txt", text);
+		if(why.notNil) { ^why };
+		why = this.prFetchGroups;
+		if(why.isNil) {
+			this.prPlan;
+			why = this.prRender;
+		};
+		textId !? { sidecar.forget(textId) };
+		sidecar.release;
+		^why
+	}
+
+	stemsPath { ^dir +/+ "stems.wav" }
+
+	takePath { ^dir +/+ "take.wav" }
+
+	framesPath { ^dir +/+ "frames.wav" }
+
+	timelinePath { ^dir +/+ "timeline.tsv" }
+
+	infoPath { ^dir +/+ "info.tsv" }
+
+	*quantize { |seconds| ^(seconds * sampleRate / blockSize).round * blockSize / sampleRate }
+
+	prFetchGroups {
+		var cond = CondVar.new, answered = false, failed, offset = 0;
+		var low = params.lowLevel;
+		textId = "render-%-%".format(thisProcess.pid, UniqueID.next);
+		sidecar.retain;
+		sidecar.ensureRunning({ answered = true; cond.signalAll }, { |why| failed = why; cond.signalAll });
+		cond.waitFor(30, { answered or: { failed.notNil } });
+		if(answered.not) { ^failed ? "the sidecar did not answer" };
+		answered = false;
+		sidecar.sendText(textId, text, { answered = true; cond.signalAll }, { |code, msg| failed = "%: %".format(code, msg); cond.signalAll });
+		cond.waitFor(30, { answered or: { failed.notNil } });
+		if(answered.not) { ^failed ? "the sidecar did not take the text" };
+		groups = List.new;
+		while { offset < text.size and: { failed.isNil } } {
+			var reply;
+			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice),
+				{ |msg| reply = msg; cond.signalAll },
+				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
+			cond.waitFor(31, { reply.notNil or: { failed.notNil } });
+			if(reply.notNil) {
+				groups.add(reply);
+				offset = reply[\end];
+			} { failed = failed ? "no answer from the sidecar" };
+		};
+		^failed
+	}
+
+	// The real-time player's timeline from its first inspiration, each event on a block.
+	prPlan {
+		var low = params.lowLevel, t = lead;
+		timeline = List.new;
+		groups.do { |g, i|
+			var plan, step;
+			if(g[\status] != "empty") {
+				plan = BreathPlanner.groupPlan(g, low, i);
+				step = BreathPlanner.step(plan, t);
+				timeline.add((group: g, plan: plan, index: i,
+					inspiration: this.class.quantize(step[\inspiration]), expiration: this.class.quantize(step[\expiration]),
+					end: this.class.quantize(step[\end])));
+				t = step[\end];
+			};
+		};
+	}
+
+	prRender {
+		var nrt = Server(("breatherNRT" ++ UniqueID.next).asSymbol, NetAddr("127.0.0.1", 0)), why;
+		nrt.options.numOutputBusChannels = if(stems) { 4 } { 2 };
+		nrt.options.numInputBusChannels = 0;
+		nrt.options.sampleRate = sampleRate;
+		nrt.options.blockSize = blockSize;
+		nrt.options.numBuffers = (timeline.size + 16).nextPowerOfTwo.max(1024);
+		nrt.options.memSize = 65536;
+		nrt.options.verbosity = -1;
+		nrt.newAllocators;  // after the options: the buses above the outputs
+		why = try { this.prRecord(nrt) } { |error|
+			"the render failed (is the disk full?): %".format(error.errorString.replace("ERROR: ", ""))
+		};
+		nrt.remove;
+		^why
+	}
+
+	prRecord { |nrt|
+		var score = Score.new, low = params.lowLevel, cond = CondVar.new, done = false, length;
+		var rig, ids, framesBuf, framesSynth, stemSynths;
+		var missing = timeline.detect { |e| e[\plan][\measured] and: { File.exists(e[\group][\path]).not } };
+		if(missing.notNil) {
+			^"the sidecar's file % for group % is gone (is its cache too small?)".format(missing[\group][\path], missing[\index])
+		};
+		length = (timeline.notEmpty.if { timeline.last[\end] } { lead }) + tail;
+		rig = BreatherRig(nrt).frameRate_(frameRate);
+		rig.allocate;
+		ids = rig.ids;
+		BreatherSynthDefs.all.do { |def| score.add([0.0, [\d_recv, def.asBytes]]) };
+		score.add([0.0] ++ rig.sampleMessages(BreatherRig.soundsDir +/+ "nose.wav", BreatherRig.soundsDir +/+ "mouth.wav"));
+		timeline.do { |e|
+			if(e[\plan][\measured]) {
+				e[\buf] = Buffer(nrt);
+				score.add([0.0, e[\buf].allocReadMsg(e[\group][\path])]);
+			};
+		};
+		framesBuf = Buffer(nrt, (length * frameRate).ceil.asInteger + 1, BreatherMirror.valueNames.size);
+		framesSynth = Synth.basicNew(\breatherFrames, nrt);
+		// With stems, the lung goes to output 2 and the speech to 3.
+		stemSynths = if(stems) { [[rig.controlBus.index, 2], [rig.speechBus.index, 3]].collect { |io|
+			Synth.basicNew(\breatherStem, nrt).newMsg(rig.group, [\in, io[0], \out, io[1]], \addToTail) } } { [] };
+		score.add([0.0, framesBuf.allocMsg] ++ rig.nodeMessages(low, RootNode(nrt)) ++ [
+			framesSynth.newMsg(rig.group, [\in, rig.controlBus.index, \buf, framesBuf.bufnum, \rate, frameRate], \addToTail)]
+			++ stemSynths);
+		timeline.do { |e| this.prAddGroup(score, e, low, ids, nrt) };
+		score.add([length - (1 / sampleRate), framesBuf.writeMsg(this.framesPath, "wav", "float")]);
+		score.add([length, [\c_set, 0, 0]]);
+		score.sort;
+		score.recordNRT(dir +/+ "score.osc", if(stems) { this.stemsPath } { this.takePath }, nil, sampleRate, "WAV",
+			if(stems) { "float" } { "int16" }, nrt.options, "", length, { done = true; cond.signalAll });
+		cond.waitFor(3600, { done });
+		File.delete(dir +/+ "score.osc");
+		if(File.exists(this.framesPath).not) { ^"the NRT render wrote nothing (is the disk full?)" };
+		^this.prWrite("timeline.tsv", this.prTimelineText)
+			?? { this.prWrite("info.tsv", "frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate)) }
+	}
+
+	prAddGroup { |score, e, low, ids, nrt|
+		var plan = e[\plan].copy, g = e[\group];
+		plan[\lengthInspiration] = e[\expiration] - e[\inspiration];
+		plan[\lengthSpeech] = e[\end] - e[\expiration];
+		if(plan[\measured]) { plan[\speechFrame] = (g[\speechStart] * this.prFileRate(g[\path])).round.asInteger };
+		score.add([e[\inspiration]] ++ BreathPlanner.inspirationMessages(plan, low, ids.copy.put(\breathNode, nrt.nextNodeID)));
+		score.add([e[\expiration]] ++ BreathPlanner.expirationMessages(plan,
+			ids.copy.put(\speechNode, if(plan[\measured]) { nrt.nextNodeID }).put(\speechBuf, e[\buf] !? _.bufnum)));
+		score.add([e[\end]] ++ BreathPlanner.idleMessages(ids));
+	}
+
+	prTimelineText {
+		^"index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n"
+		++ timeline.collect { |e|
+			[e[\index], e[\group][\start], e[\group][\end], e[\inspiration], e[\expiration], e[\expiration],
+				e[\end], e[\plan][\volumeLung], e[\group][\status]].collect { |x| if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n"
+		}.join
+	}
+
+	// Write a file of the work folder; nil, or what went wrong (a full disk makes File fail).
+	prWrite { |fileName, string|
+		var path = dir +/+ fileName, file;
+		^try {
+			File.mkdir(dir);
+			file = File(path, "w");
+			if(file.isOpen.not) { Error("cannot open").throw };
+			file.write(string);
+			file.close;
+			nil
+		} { |error|
+			file !? { try { file.close } };
+			"cannot write % (is the disk full?): %".format(path, error.errorString.replace("ERROR: ", ""))
+		}
+	}
+
+	prFileRate { |path|
+		var sf = SoundFile.openRead(path), rate;
+		if(sf.isNil) { Error("BreatherRender: cannot read %".format(path)).throw };
+		rate = sf.sampleRate;
+		sf.close;
+		^rate
+	}
+}

@@ -1,0 +1,211 @@
+/*
+BreatherSidecar: the Python sidecar, as SuperCollider sees it.
+
+One instance per port, shared by every character that uses it. It starts the process
+(`breather serve`) when no sidecar answers, watches it with a ping every second, and
+restarts it when it stops answering; characters learn of a restart through
+`addDependant` (the message \restarted) and send their texts again. Requests carry random
+ids (so that no other local process can guess one and reflect its datagrams into sclang)
+and their replies are matched by id; every responder listens only to 127.0.0.1 at the
+sidecar's port. Messages are built and read by BreatherProtocol (python/PROTOCOL.md).
+
+A text reaches the sidecar as a file: it is written into the sidecar's private inbox
+(named in every pong) and loaded with one request, so that texts of any size up to the
+sidecar's limit arrive whole, with no pieces to lose and no checksum to compute on the
+clock. A sidecar of another version than the class library is refused with a clear message.
+*/
+BreatherSidecar {
+	classvar <all, <>executable, <>extraArgs, <>defaultPort = 57140;
+	// Request ids are drawn from 1..maxId: positive int32s.
+	classvar maxId = 2147483647;
+	var <port, <addr, <pid, <startedHere = false, <restarts = 0;
+	var <version, <inbox, <maxTextBytes;
+	var responders, pending, watcher, misses = 0, starting = false, users = 0, fileCounter = 0;
+	var <>pingInterval = 1, <>missesBeforeRestart = 2;
+
+	*initClass { all = IdentityDictionary.new; extraArgs = [] }
+
+	*forPort { |port|
+		var sidecar;
+		port = (port ? defaultPort);
+		if(port.isKindOf(Integer).not or: { port < 1 } or: { port > 65535 }) {
+			Error("BreatherSidecar: % is not a port".format(port.asCompileString)).throw
+		};
+		sidecar = all[port];
+		if(sidecar.isNil) { sidecar = super.new.init(port); all[port] = sidecar };
+		^sidecar
+	}
+
+	*default { ^this.forPort(defaultPort) }
+
+	// The `breather` command: $BREATHER_SIDECAR, the project's .venv, or the PATH.
+	*command {
+		var venv = Breather.rootDir +/+ ".venv/bin/breather";
+		^executable ?? { "BREATHER_SIDECAR".getenv } ?? {
+			if(File.exists(venv)) { venv } { "breather" }
+		}
+	}
+
+	init { |argPort|
+		port = argPort;
+		CmdPeriod.add(this);
+		addr = NetAddr("127.0.0.1", port);
+		pending = IdentityDictionary.new;
+		responders = BreatherProtocol.replies.keys.asArray.collect { |path|
+			OSCFunc({ |msg| this.prDispatch(msg) }, path, addr).fix
+		};
+	}
+
+	// Users keep the sidecar: the last `release` stops the watcher and a process we started.
+	retain { users = users + 1; this.prWatch }
+
+	release {
+		users = (users - 1).max(0);
+		if(users == 0) { this.stop }
+	}
+
+	// Send a request; `onReply` gets the reply as an Event (BreatherProtocol.parse),
+	// `onError` a code and a message: the sidecar's error code, or \timeout.
+	request { |path, values, onReply, onError, timeout = 5|
+		var id, message;
+		while { id = maxId.rand + 1; pending[id].notNil };
+		message = BreatherProtocol.message(path, id, values);
+		pending[id] = (reply: onReply, error: onError);
+		addr.sendMsg(*message);
+		SystemClock.sched(timeout, {
+			var waiting = pending.removeAt(id);
+			waiting !? { waiting[\error].value(\timeout, "no answer from the sidecar in % s".format(timeout)) };
+			nil
+		});
+		^id
+	}
+
+	cancel { |id| pending.removeAt(id) }
+
+	ping { |onPong, onSilence, timeout = 1|
+		^this.request('/breather/ping', [], { |pong|
+			version = pong[\version];
+			inbox = pong[\inbox];
+			maxTextBytes = pong[\maxTextBytes];
+			onPong.value(pong)
+		}, onSilence, timeout)
+	}
+
+	// Call `onReady` once the sidecar answers, starting it first if nothing answers;
+	// `onFail` gets a message when none answers, or one of another version.
+	ensureRunning { |onReady, onFail, limit = 20|
+		var checked = { |pong|
+			if(pong[\version] == Breather.version) { onReady.value(pong) } {
+				onFail.value("the sidecar on port % is version %, the class library %: stop it, "
+					"or run `make setup` so that both are the same".format(port, pong[\version], Breather.version))
+			}
+		};
+		this.ping(checked, {
+			this.start;
+			this.prAwaitPong(checked, onFail, limit);
+		}, 0.5);
+	}
+
+	start {
+		var command;
+		if(starting) { ^this };
+		starting = true;
+		if(startedHere and: { pid.notNil }) { ("kill" + pid).unixCmd(postOutput: false) };
+		// An argument list, not a shell line: nothing in extraArgs is interpreted. The
+		// sidecar writes its own log (`breather serve --help`).
+		command = [this.class.command, "serve", "--host", "127.0.0.1", "--port", port.asString,
+			"--parent-pid", thisProcess.pid.asString] ++ extraArgs.collect(_.asString);
+		pid = command.unixCmd({ |code, exitPid| if(exitPid == pid) { pid = nil } }, false);
+		startedHere = true;
+		SystemClock.sched(3, { starting = false; nil });
+	}
+
+	// Stop a process we started, by its own pid; leave one somebody else started.
+	stop {
+		watcher !? { watcher.stop; watcher = nil };
+		if(startedHere and: { pid.notNil }) { ("kill" + pid).unixCmd(postOutput: false) };
+		pid = nil;
+		startedHere = false;
+	}
+
+	// Hand a whole text to the sidecar: a file in its inbox, then one request. `onError`
+	// gets a code and a message, and is called at once for a text over the sidecar's limit.
+	sendText { |textId, string, onOk, onError|
+		var name, file;
+		if(inbox.isNil) { ^onError.value(\timeout, "the sidecar has not answered yet") };
+		if(string.size > maxTextBytes) {
+			^onError.value("too-large", "the text is % bytes; the sidecar takes at most % (% MB)"
+				.format(string.size, maxTextBytes, maxTextBytes div: (1024 * 1024)))
+		};
+		fileCounter = fileCounter + 1;
+		name = "%-%-%.txt".format(thisProcess.pid, fileCounter, (maxId.rand + 1));
+		file = File(inbox +/+ name, "w");
+		if(file.isOpen.not) { ^onError.value("bad-text", "cannot write the text into % ".format(inbox)) };
+		file.write(string);
+		file.close;
+		this.request('/breather/text/load', [textId, name, string.size], onOk, onError, 10);
+	}
+
+	forget { |textId| this.request('/breather/text/forget', [textId], nil, nil) }
+
+	// Cmd-. cleared the clocks: nothing pending will time out, and the watcher stopped.
+	// The characters waiting for answers stop too (Breather:cmdPeriod).
+	cmdPeriod {
+		pending.clear;
+		starting = false;
+		watcher = nil;
+		if(users > 0) { this.prWatch };
+	}
+
+	free {
+		CmdPeriod.remove(this);
+		this.stop;
+		responders.do(_.free);
+		pending.clear;
+		all.removeAt(port);
+	}
+
+	prDispatch { |msg|
+		var reply = BreatherProtocol.parse(msg), waiting;
+		if(reply.isNil) { "BreatherSidecar: a malformed reply: %".format(msg).warn; ^this };
+		waiting = pending.removeAt(reply[\id]);
+		if(waiting.isNil) { ^this };  // late, cancelled, or somebody else's
+		if(msg[0] == '/breather/error') {
+			waiting[\error].value(reply[\code], reply[\message])
+		} {
+			waiting[\reply].value(reply)
+		}
+	}
+
+	prAwaitPong { |onReady, onFail, limit|
+		var deadline = SystemClock.seconds + limit;
+		var try;
+		try = {
+			this.ping(onReady, {
+				if(SystemClock.seconds < deadline) { try.value } {
+					onFail.value("the sidecar (%) did not answer on port % within % s"
+						.format(this.class.command, port, limit))
+				}
+			}, 0.5)
+		};
+		try.value;
+	}
+
+	prWatch {
+		if(watcher.notNil) { ^this };
+		watcher = Routine {
+			loop {
+				pingInterval.wait;
+				this.ping({ misses = 0 }, {
+					misses = misses + 1;
+					if(misses >= missesBeforeRestart and: { starting.not }) {
+						misses = 0;
+						restarts = restarts + 1;
+						this.start;
+						this.prAwaitPong({ this.changed(\restarted) }, { |why| why.warn }, 20);
+					}
+				}, pingInterval * 0.8);
+			}
+		}.play(SystemClock);
+	}
+}
