@@ -52,10 +52,13 @@ Routine {
 				};
 			}.play(SystemClock);
 			if(setUpOk) {
-				try { cls.new.runTestMethod(method, false) } { |err|
+				var test = cls.new;
+				try { test.runTestMethod(method, false) } { |err|
 					errored = true;
 					"ERROR in %: %".format(name, err.errorString).postln;
 					err.reportError;
+					// runTestMethod skips tearDown when the test throws: free what it left.
+					try { test.tearDown } { |err2| "ERROR in %:tearDown: %".format(name, err2.errorString).postln };
 				};
 			} { errored = true };
 			done = true;

@@ -1,8 +1,31 @@
 /*
 Helpers for Breather's UnitTests: free ports, private servers that boot with a time
-limit, characters that are waited for, and speech that is collected. Lives under tests/,
-so installing Breather never compiles it.
+limit, characters that are waited for, and speech that is collected; and BreatherTest, the
+base of the tests that make characters, whose tearDown frees what a test left behind (the
+runner calls it also when a test throws). Lives under tests/, so installing Breather never
+compiles it.
 */
+BreatherTest : UnitTest {
+	var made;
+
+	// A ready character, kept for tearDown; nil (and a failure) when it did not start.
+	character { |server, name, port, params|
+		var b;
+		if(server.isNil) { this.failed(thisMethod, "the server did not boot"); ^nil };
+		b = BreatherTestSupport.character(server, name, port, params);
+		this.assert(b.notNil, "the character % is ready".format(name));
+		b !? { this.keep(b) };
+		^b
+	}
+
+	keep { |b| b !? { made = made.add(b) }; ^b }
+
+	tearDown {
+		made.do { |b| if(b.freed.not) { b.free } };
+		made = nil;
+	}
+}
+
 BreatherTestSupport {
 	*freeUdpPort {
 		var python = "BREATHER_PYTHON".getenv ? "python3";

@@ -2,7 +2,7 @@
 Breather on a real scsynth (a private server on JACK) with the real sidecar: states,
 groups, sync read back from the server, resources, bad calls, several characters.
 */
-TestBreather : UnitTest {
+TestBreather : BreatherTest {
 	classvar server, port;
 
 	*setUpClass {
@@ -15,13 +15,7 @@ TestBreather : UnitTest {
 		BreatherTestSupport.quitServer(server);
 	}
 
-	character { |name = \ada, params|
-		var b;
-		if(server.isNil) { this.failed(thisMethod, "the server did not boot"); ^nil };
-		b = BreatherTestSupport.character(server, name, port, params);
-		this.assert(b.notNil, "the character % is ready".format(name));
-		^b
-	}
+	character { |name = \ada, params| ^super.character(server, name, port, params) }
 
 	test_privateServerBoots {
 		this.assert(server.notNil and: { server.serverRunning }, "a private scsynth boots on JACK");

@@ -2,7 +2,7 @@
 Breather when things go wrong: a sidecar killed mid-text, a sidecar too slow for the
 inspiration, Cmd-. while speaking.
 */
-TestBreatherLifecycle : UnitTest {
+TestBreatherLifecycle : BreatherTest {
 	classvar server;
 
 	*setUpClass { server = BreatherTestSupport.bootPrivateServer(\breatherTestLifecycle) }
@@ -15,7 +15,7 @@ TestBreatherLifecycle : UnitTest {
 			"A cat walked past the window. It stopped, looked in, and walked on. Then a girl came in "
 			"and asked for two rolls. He gave her three. She laughed and ran out into the rain.";
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
-		b = BreatherTestSupport.character(server, \survivor, port, BreathParams(\lengthUtterance, 7));
+		b = this.keep(BreatherTestSupport.character(server, \survivor, port, BreathParams(\lengthUtterance, 7)));
 		this.assert(b.notNil, "the character is ready");
 		if(b.isNil) { ^this };
 		sidecar = b.sidecar;
@@ -47,10 +47,9 @@ TestBreatherLifecycle : UnitTest {
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
 		"PYTHONPATH".setenv(pythonPath);
 		// A cache of its own, so that every render is slow.
-		BreatherSidecar.extraArgs = "--tts-engine fake_engines:SlowEngine --cache %"
-			.format(cache.shellQuote);
-		b = BreatherTestSupport.character(server, \slow, port, BreathParams(\lengthUtterance, 6));
-		BreatherSidecar.extraArgs = "";
+		BreatherSidecar.extraArgs = ["--tts-engine", "fake_engines:SlowEngine", "--cache", cache];
+		b = this.keep(BreatherTestSupport.character(server, \slow, port, BreathParams(\lengthUtterance, 6)));
+		BreatherSidecar.extraArgs = [];
 		this.assert(b.notNil, "the character is ready");
 		if(b.isNil) { ^this };
 		result = BreatherTestSupport.speak(b, "Slow answers come late. The second one is asked for in time, while the first is spoken.", 60);
@@ -70,7 +69,7 @@ TestBreatherLifecycle : UnitTest {
 	test_aServerRebootRebuildsTheCharacter {
 		var port = BreatherTestSupport.freeUdpPort, b, cond = CondVar.new, quit = false, result;
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
-		b = BreatherTestSupport.character(server, \phoenix, port);
+		b = this.keep(BreatherTestSupport.character(server, \phoenix, port));
 		this.assert(b.notNil, "the character is ready");
 		if(b.isNil) { ^this };
 		server.quit({ quit = true; cond.signalAll });
@@ -91,7 +90,7 @@ TestBreatherLifecycle : UnitTest {
 	test_cmdPeriodRebuildsTheCharacter {
 		var port = BreatherTestSupport.freeUdpPort, b, cond = CondVar.new, result, frames = 0, watcher;
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
-		b = BreatherTestSupport.character(server, \sturdy, port);
+		b = this.keep(BreatherTestSupport.character(server, \sturdy, port));
 		this.assert(b.notNil, "the character is ready");
 		if(b.isNil) { ^this };
 		b.say("This will be cut short by Cmd-period, as a performer would do it.");

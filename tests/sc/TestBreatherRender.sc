@@ -18,12 +18,43 @@ TestBreatherRender : UnitTest {
 		breaths = File.readAllString(dir +/+ "line-breaths.json").parseJSON;
 		this.assert(breaths.size >= 2, "several breath groups (%)".format(breaths.size));
 		this.assertEquals(breaths.collect { |b| b["text"] }.join, text, "the groups tile the text");
-		breaths.do { |b|
-			this.assertEquals(b["speech_start"].asFloat, b["inspiration_end"].asFloat, "speech starts as the inspiration ends");
-		};
 		this.assertException({ Breather.render(42, dir +/+ "x") }, Error, "a text is a String");
 		this.assertException({ Breather.render("words", "") }, Error, "a path is needed");
 		this.assertException({ Breather.render("words", dir +/+ "x", [\noSuchParameter, 1]) }, Error, "params are checked");
+		BreatherSidecar.forPort(port).free;
+		("rm -rf" + dir.shellQuote).unixCmd(postOutput: false);
+	}
+
+	// The sync measured in the rendered signals, not taken from the timeline: for every
+	// group, the first voiced sample of the speech and the start of the lung's fall.
+	test_speechStartsWhereTheLungStartsToFallInTheRenderedSignals {
+		var port = BreatherTestSupport.freeUdpPort, dir = Platform.defaultTempDir +/+ "breather-test-stems-%".format(port);
+		var render = BreatherRender("One breath first, then another one_ and a third to end the take.", dir, BreathParams(\lengthUtterance, 6), port);
+		var why, sf, data, lung, speech, rate = BreatherRender.sampleRate, threshold;
+		render.stems = true;
+		why = render.run;
+		this.assert(why.isNil, "the render worked (%)".format(why));
+		if(why.notNil) { ^this };
+		sf = SoundFile.openRead(render.stemsPath);
+		this.assertEquals(sf.numChannels, 4, "the stems hold the sound, the lung and the speech");
+		data = FloatArray.newClear(sf.numFrames * sf.numChannels);
+		sf.readData(data);
+		sf.close;
+		lung = data[2, 6 ..];
+		speech = data[3, 7 ..];
+		threshold = 0.01 * BreathPlanner.speechAmp(render.params.lowLevel) * 0.999;
+		this.assert(render.timeline.size >= 3, "several groups (%)".format(render.timeline.size));
+		render.timeline.do { |e|
+			var near = (e[\expiration] * rate).round.asInteger, window = (near - (0.05 * rate).asInteger .. near + (0.3 * rate).asInteger);
+			var fall = window.detect { |i| lung[i] < lung[i - 1] }, voiced = window.detect { |i| speech[i].abs >= threshold };
+			this.assert(fall.notNil and: { voiced.notNil }, "group %: the lung falls and speech starts".format(e[\index]));
+			if(fall.notNil and: { voiced.notNil }) {
+				"render sync: group %: fall at %, first voiced sample at %".format(e[\index], fall, voiced).postln;
+				this.assertEquals(voiced div: BreatherRender.blockSize, fall div: BreatherRender.blockSize,
+					"group %: the first voiced sample is in the block where the lung starts to fall".format(e[\index]));
+				this.assert((fall - near).abs <= BreatherRender.blockSize, "group %: where the timeline says".format(e[\index]));
+			};
+		};
 		BreatherSidecar.forPort(port).free;
 		("rm -rf" + dir.shellQuote).unixCmd(postOutput: false);
 	}

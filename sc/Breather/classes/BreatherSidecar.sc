@@ -46,6 +46,17 @@ BreatherSidecar {
 		}
 	}
 
+	// The voices the sidecar's TTS knows, as Events (id, name, languages): from
+	// `breather voices`, one voice a line, id TAB name TAB languages (comma-separated).
+	*voices {
+		var out = (this.command.shellQuote + "voices").unixCmdGetStdOut;
+		^out.split($\n).reject(_.isEmpty).collect { |line|
+			var fields = line.split($\t);
+			if(fields.size != 3) { Error("BreatherSidecar.voices: `breather voices` said %".format(line.quote)).throw };
+			(id: fields[0], name: fields[1], languages: fields[2].split($,).reject(_.isEmpty))
+		}
+	}
+
 	init { |argPort|
 		port = argPort;
 		CmdPeriod.add(this);

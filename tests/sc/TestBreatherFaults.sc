@@ -1,0 +1,182 @@
+/*
+The faults found when Breather was tried as a user would try it, each held by a test that
+failed before its fix: `say` before the character is ready, long texts, refused groups, a
+server crash, a click on `stop`, a preset on a live character.
+*/
+TestBreatherFaults : BreatherTest {
+	classvar server, port;
+
+	*setUpClass {
+		server = BreatherTestSupport.bootPrivateServer(\breatherTestFaults);
+		port = BreatherTestSupport.freeUdpPort;
+	}
+
+	*tearDownClass {
+		BreatherSidecar.forPort(port).free;
+		BreatherTestSupport.quitServer(server);
+	}
+
+	// Collects the groups and the last status a character announces.
+	watch { |b|
+		var seen = (groups: List.new, statuses: List.new);
+		b.addDependant({ |who, what, arg1|
+			if(what == \group) { seen[\groups].add(arg1) };
+			if(what == \status) { seen[\statuses].add(arg1) };
+		});
+		^seen
+	}
+
+	test_sayRightAfterNewIsSpoken {
+		var text = "Said in the same breath as the character was made.", b, seen, cond = CondVar.new;
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		b = this.keep(Breather(server, \eager, sidecarPort: port));
+		seen = this.watch(b);
+		b.say(text);
+		cond.waitFor(40, { seen[\groups].notEmpty and: { b.speaking.not } and: { b.state == \idle } });
+		this.assertEquals(BreatherTestSupport.joinGroups(seen[\groups]), text, "the text was spoken, all of it");
+		this.assertEquals(b.holds, 0, "without holding its breath");
+	}
+
+	test_sayWhileTheServerBootsIsSpoken {
+		var text = "Said while the server was still booting.", other, b, seen, cond = CondVar.new;
+		other = Server(\breatherTestBooting, NetAddr("127.0.0.1", BreatherTestSupport.freeUdpPort));
+		other.options.numInputBusChannels = 0;
+		other.boot;
+		b = this.keep(Breather(other, \early, sidecarPort: port));
+		seen = this.watch(b);
+		b.say(text);
+		cond.waitFor(60, { seen[\groups].notEmpty and: { b.speaking.not } and: { b.state == \idle } });
+		this.assertEquals(BreatherTestSupport.joinGroups(seen[\groups]), text, "the text was spoken, all of it");
+		b.free;
+		BreatherTestSupport.quitServer(other);
+	}
+
+	test_aLongTextArrivesWholeWithoutBlockingTheClock {
+		var b = this.character(server, \reader, port), cond = CondVar.new, late = 0, ticker, started;
+		var sentence = "A long text, read for a long time, with a comma here and a full stop there. ";
+		var text = sentence, seen;
+		if(b.isNil) { ^this };
+		while { text.size < (8 * 1024 * 1024) } { text = text ++ text };
+		seen = this.watch(b);
+		ticker = Routine { loop { late = late.max(Main.elapsedTime - thisThread.seconds); 0.01.wait } }.play(SystemClock);
+		started = Main.elapsedTime;
+		b.say(text);
+		cond.waitFor(60, { seen[\groups].size >= 1 });
+		ticker.stop;
+		this.assert(seen[\groups].notEmpty, "a text of % MB is spoken".format(text.size div: (1024 * 1024)));
+		this.assert(b.ledger.current.notNil and: { b.ledger.current[\sent] }, "the sidecar holds it");
+		"long text: % bytes, first group after % s, clock at most % s late".format(text.size,
+			(Main.elapsedTime - started).round(0.01), late.round(0.001)).postln;
+		this.assert(late < 0.1, "the clock was never held up (at most % s late)".format(late.round(0.001)));
+		if(seen[\groups].notEmpty) { this.assertEquals(seen[\groups].first[\text], text.keep(seen[\groups].first[\end]), "from its first byte") };
+		b.stop;
+		this.assert(b.speaking.not or: { b.state != \idle }, "stop drops it");
+	}
+
+	test_aTextOverTheLimitIsRefusedClearly {
+		var b = this.character(server, \verbose, port), text = "x", error;
+		if(b.isNil) { ^this };
+		this.assert(b.sidecar.maxTextBytes.isKindOf(Integer), "the sidecar said its limit (%)".format(b.sidecar.maxTextBytes));
+		while { text.size <= b.sidecar.maxTextBytes } { text = text ++ text };
+		try { b.say(text) } { |e| error = e };
+		this.assert(error.notNil, "say refuses a text over the limit");
+		this.assert(error.notNil and: { error.errorString.contains("at most") }, "and says what the limit is: %".format(error !? _.errorString));
+		this.assert(b.speaking.not, "and has nothing to say");
+		text = nil;
+	}
+
+	test_badMarkersAreRefusedWhenSet {
+		var b = this.character(server, \marker, port);
+		if(b.isNil) { ^this };
+		this.assertException({ b.markers = "xyz" }, Error, "unknown markers are refused");
+		this.assertEquals(b.markers, "", "and the markers stay as they were");
+		b.markers = "._—";
+		this.assertEquals(b.markers, "._—", "known ones, also beyond ASCII, are taken");
+		this.assertException({ b.voice = "en; rm -rf" }, Error, "a voice is a plain id");
+	}
+
+	test_aRefusedTextLeavesTheCharacterBreathingQuietly {
+		var b = this.character(server, \refused, port), cond = CondVar.new, states = List.new, seen;
+		if(b.isNil) { ^this };
+		b.addDependant({ |who, what, s| if(what == \state) { states.add(s); cond.signalAll } });
+		b.lang = "zz";  // no such language: the sidecar refuses every group
+		b.say("This cannot be parsed in a language that does not exist.");
+		cond.waitFor(10, { b.speaking.not and: { b.state == \idle } and: { states.notEmpty } });
+		this.assertEquals(b.state, \idle, "back to quiet breathing, not holding its breath (%)".format(states));
+		this.assert(b.speaking.not, "with nothing left to say");
+		b.lang = "";
+		seen = BreatherTestSupport.speak(b, "And then it speaks again.");
+		this.assertEquals(BreatherTestSupport.joinGroups(seen[\groups]), "And then it speaks again.", "the next text is spoken");
+	}
+
+	test_aServerCrashLosesNoGroup {
+		var other, b, seen, cond = CondVar.new, killed = false, framesBefore = 0, lastTime = 0, timeAfter, frameWatch;
+		var text = "The server will crash in the middle of this text. The first group is spoken, "
+			"and the second one too. Then the server dies_ and comes back. Every group that was not "
+			"played is asked for again, and nothing is skipped.";
+		other = BreatherTestSupport.bootPrivateServer(\breatherTestCrash);
+		if(other.isNil) { ^this.failed(thisMethod, "no server") };
+		b = this.character(other, \crash, port, BreathParams(\lengthUtterance, 8));
+		if(b.isNil) { ^BreatherTestSupport.quitServer(other) };
+		seen = this.watch(b);
+		frameWatch = { |who, what, counter, time| if(what == \frame) { if(killed) { timeAfter = timeAfter ? time } { lastTime = time } } };
+		b.mirror.addDependant(frameWatch);
+		b.addDependant({ |who, what| if(what == \group and: { seen[\groups].size == 2 } and: { killed.not }) {
+			killed = true;
+			("kill -9" + other.pid).unixCmd(postOutput: false);
+		}; cond.signalAll });
+		b.say(text);
+		cond.waitFor(40, { killed });
+		this.assert(killed, "the server was killed mid-text");
+		cond.waitFor(15, { b.status == \offline });
+		this.assertEquals(b.status, \offline, "the character knows");
+		this.assert(seen[\statuses].includes(\offline), "and said so to its dependants (%)".format(seen[\statuses]));
+		other.boot;
+		cond.waitFor(90, { b.ready and: { b.speaking.not } and: { b.state == \idle } });
+		b.mirror.removeDependant(frameWatch);
+		this.assertEquals(BreatherTestSupport.joinGroups(seen[\groups]), text, "every group spoken once, none skipped");
+		this.assert(timeAfter.notNil and: { timeAfter > lastTime }, "frame times go on after the crash (% then %)".format(lastTime, timeAfter));
+		b.free;
+		BreatherTestSupport.quitServer(other);
+	}
+
+	test_stopFadesInsteadOfClicking {
+		var b = this.character(server, \stopper, port), cond = CondVar.new, buf, recorder, data, end, tail, body;
+		if(b.isNil) { ^this };
+		buf = Buffer.alloc(server, 48000 * 6, 1);
+		server.sync;
+		recorder = { RecordBuf.ar(In.ar(0), buf, loop: 0, doneAction: 2) }.play(server.defaultGroup, addAction: \addToTail);
+		server.sync;
+		b.say("This sentence is cut off by stop while it is being spoken, halfway through its words.");
+		cond.waitFor(10, { b.state == \expiration });
+		cond.waitFor(0.8);
+		b.stop;
+		cond.waitFor(1.5);
+		buf.loadToFloatArray(action: { |array| data = array; cond.signalAll });
+		cond.waitFor(20, { data.notNil });
+		buf.free;
+		if(data.isNil) { ^this.failed(thisMethod, "the recording did not come back") };
+		end = data.size - 1 - data.reverse.detectIndex { |x| x.abs > 1e-5 };
+		tail = data[end - 24 .. end].abs.maxItem;
+		body = data[end - 1440 .. end - 960].abs.maxItem;  // 30-20 ms before the end: before the fade
+		"stop: level % before the fade, % in its last half millisecond".format(body.round(0.0001), tail.round(0.0001)).postln;
+		this.assert(body > 0.005, "speech was playing when it stopped (%)".format(body));
+		this.assert(tail < (0.3 * body), "the sound fades out instead of dropping to zero");
+	}
+
+	test_aLiveCharacterTakesAPreset {
+		var b = this.character(server, \moody, port), result;
+		if(b.isNil) { ^this };
+		b.preset(\calm);
+		this.assertEquals(b.params[\capacityLung], 110, "the preset's values");
+		b.params = BreathParams(\capacityLung, 35);
+		this.assertEquals(b.params[\capacityLung], 35, "a BreathParams");
+		this.assertException({ b.preset(\noSuchMood) }, Error, "an unknown preset is refused");
+		this.assertException({ b.params = 42 }, Error, "so is what is not a BreathParams");
+		this.assertEquals(b.params[\capacityLung], 35, "and nothing changed");
+		b.set(\capacityLung, 50);
+		this.assertEquals(b.params[\capacityLung], 50, "set reaches the new parameters");
+		result = BreatherTestSupport.speak(b, "And it speaks with them.");
+		this.assertEquals(BreatherTestSupport.joinGroups(result[\groups]), "And it speaks with them.", "it speaks");
+	}
+}
