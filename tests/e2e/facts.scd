@@ -1,0 +1,13 @@
+// For tests/python/test_protocol_sc.py: prints the facts the class library shares with the
+// sidecar, as one JSON line after "FACTS ", and exits.
+(
+var low = BreathParams.new.lowLevel;
+("FACTS {\"protocol\": %, \"version\": %, \"urgencyFactor\": %, \"defaultLengthUtterance\": %, "
+	"\"secondsPerSyllable\": %, \"defaultRate\": %, \"markers\": [%], \"valueNames\": [%]}").format(
+	BreatherProtocol.describe, Breather.version.quote, BreathParams.urgencyFactor,
+	low[\lengthUtterance].asStringPrec(17), BreathPlanner.secondsPerSyllable, BreathPlanner.defaultRate,
+	BreatherProtocol.markers.collect { |m| if(m == "\n") { "\"\\n\"" } { m.quote } }.join(", "),
+	BreatherMirror.valueNames.collect { |n| n.asString.quote }.join(", ")
+).postln;
+0.exit;
+)

@@ -1,0 +1,9 @@
+// For tests/python/test_quark.py: run with the configuration the install wrote; says what
+// the installed class library holds and exits.
+(
+"CHECK breather % version % synthdefs % sounds % tests %".format(
+	\Breather.asClass.notNil, \Breather.asClass !? _.version, \BreatherSynthDefs.asClass !? { |c| c.all.size },
+	\BreatherRig.asClass !? { |c| File.exists(c.soundsDir +/+ "nose.wav") },
+	[\TestBreather, \BreatherTestSupport, \BreatherTest].collect(_.asClass).select(_.notNil).size).postln;
+0.exit;
+)

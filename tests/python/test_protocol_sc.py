@@ -1,0 +1,57 @@
+"""The facts that cross the SuperCollider/Python boundary, held together.
+
+sclang prints what the class library says (tests/e2e/facts.scd): the protocol as
+BreatherProtocol defines it, the version, the model constants. Each is compared with the
+Python side's single definition (breather.protocol, the package's metadata, the parser's
+markers), so a change on one side that the other does not follow fails here.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from importlib import metadata
+
+import pytest
+
+from breather import groups, protocol
+from sclang import ROOT, start_sclang
+
+
+@pytest.fixture(scope="module")
+def facts() -> dict:
+    proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "facts.scd", {})
+    try:
+        out, _ = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    finally:
+        tmp.cleanup()
+    lines = [line for line in out.splitlines() if line.startswith("FACTS ")]
+    assert lines, f"sclang printed no facts:\n{out[-3000:]}"
+    return json.loads(lines[0][len("FACTS "):])
+
+
+def test_both_sides_speak_the_same_protocol(facts: dict) -> None:
+    assert facts["protocol"] == json.loads(json.dumps(protocol.describe()))
+
+
+def test_the_version_is_one(facts: dict) -> None:
+    assert facts["version"] == metadata.version("breather")
+
+
+def test_the_model_constants_are_one(facts: dict) -> None:
+    assert facts["urgencyFactor"] == protocol.URGENCY_FACTOR
+    assert facts["defaultLengthUtterance"] == pytest.approx(protocol.DEFAULT_LENGTH_UTTERANCE, abs=1e-9)
+    assert facts["secondsPerSyllable"] == protocol.SECONDS_PER_SYLLABLE
+    assert facts["defaultRate"] == protocol.DEFAULT_RATE
+
+
+def test_the_markers_are_the_parsers(facts: dict) -> None:
+    assert set(facts["markers"]) == set(groups.ALLOWED_MARKERS)
+
+
+def test_frames_carry_the_states_last(facts: dict) -> None:
+    assert facts["valueNames"][-1] == "state"
+    assert len(facts["valueNames"]) == 7
