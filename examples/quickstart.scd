@@ -1,7 +1,6 @@
 // Breather quickstart: evaluate the blocks one by one in the SuperCollider IDE.
-// Needs the class library: add this project's sc/ folder to the include paths
-// (LanguageConfig.addIncludePath("/path/to/breather/sc"); then recompile) and run
-// `make demo` or `make test` once, so that .venv holds the sidecar.
+// Needs the class library: install the quark, Quarks.install("/path/to/breather/sc/Breather"),
+// and recompile; run `make demo` or `make test` once, so that .venv holds the sidecar.
 
 // 1. A character. It boots the server if needed, starts the sidecar, and breathes quietly.
 b = Breather(s, \ada);
@@ -9,6 +8,7 @@ b = Breather(s, \ada);
 // 2. Speak. It breathes in before each breath group, at a pause where it can.
 b.say("Hello there. I was wondering_ whether you could help me. I seem to have lost my way.");
 b.state;        // \idle, \inspiration, \expiration or \hold
+b.status;       // \starting, \running, \offline, \failed or \freed
 
 // 3. Mood, age and health through a few parameters (from the next breath group on).
 // Calm: deep, slow, through the nose.
@@ -19,6 +19,8 @@ b.set(\capacityLung, 35, \mouthVsNose, 0.1, \amplitudeBreathingSound, 0.9, \pros
 b.say("But when I am anxious, I breathe fast and shallow, and I need air far more often than usual.");
 // Pin a low-level value by hand: a long, slow inspiration.
 b.set(\lengthInspiration, 1.2);
+// Or a whole preset: \neutral, \calm, \anxious, \elderly, \asthmatic, \loud.
+b.preset(\elderly);
 
 // 4. Mirror the signals to an animation client (try examples/mirror_client.py).
 b.addClient(NetAddr("127.0.0.1", 9000));
@@ -27,9 +29,11 @@ b.addClient(NetAddr("127.0.0.1", 9000));
 b.say("Watch my chest rise before I speak, and fall while I talk.");
 { In.ar(b.controlBus.index, 3) }.plot(6);
 
-// 6. Several characters share the server and the sidecar.
-c = Breather(s, \bob);
-c.say("And I am Bob. I breathe on my own.");
+// 6. Several characters share the server and the sidecar. A character may be spoken to
+// at once: the text waits until it is ready.
+c = Breather(s, \bob); c.say("And I am Bob. I breathe on my own.");
+Breather.voices.collect(_.id);   // the TTS voices, for c.voice = "..."
+
 
 // 7. Stop and free. free gives back every node, bus and buffer.
 b.stop;
