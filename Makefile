@@ -9,7 +9,12 @@ PYTHON ?= python3
 SYSTEM_PACKAGES := supercollider-language supercollider-server jackd2 espeak-ng libespeak-ng1 liblo-tools
 SYSTEM_COMMANDS := sclang scsynth jackd jack_lsp espeak-ng oscsend
 
-.PHONY: demo test pytest sctest bench setup system clean
+.PHONY: demo test lint pytest sctest bench setup system clean
+
+# pytest runs from here with the options in python/pyproject.toml (-c), rooted here.
+PYTEST := $(VENV)/bin/pytest -c python/pyproject.toml --rootdir .
+# What ruff and mypy check, with the settings in python/pyproject.toml.
+LINTED := python/src tests/python tests/*.py examples/mirror_client.py
 
 # make demo [TEXT="..."] [TEXT_FILE=path]: speaks through the sound card (JACK or PipeWire's
 # JACK), or through JACK's dummy driver when there is none, and records the take into out/.
@@ -17,12 +22,16 @@ demo: setup
 	tests/harness/with-jack.sh $(VENV)/bin/breather demo --out out \
 		$(if $(TEXT),--text "$(TEXT)",$(if $(TEXT_FILE),--text-file "$(TEXT_FILE)",))
 
-test: setup
-	tests/harness/with-jack.sh $(VENV)/bin/pytest tests/python
+test: setup lint
+	tests/harness/with-jack.sh $(PYTEST) tests/python
 	tests/harness/with-jack.sh tests/harness/run-sclang-tests.sh
 
+lint: setup
+	$(VENV)/bin/ruff check --config python/pyproject.toml $(LINTED)
+	$(VENV)/bin/mypy --config-file python/pyproject.toml $(LINTED)
+
 pytest: setup
-	tests/harness/with-jack.sh $(VENV)/bin/pytest tests/python
+	tests/harness/with-jack.sh $(PYTEST) tests/python
 
 sctest: setup
 	tests/harness/with-jack.sh tests/harness/run-sclang-tests.sh
@@ -49,7 +58,7 @@ system:
 $(STAMP): python/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
-	$(VENV)/bin/pip install -q -e 'python[test]'
+	$(VENV)/bin/pip install -q -e 'python[test,plot]'
 	touch $@
 
 clean:

@@ -2,6 +2,13 @@
 
 SuperCollider owns time and state; this package is a function with a cache. See
 ``groups`` for the breath-group parser and ``syllables`` for the syllable counts.
+The version is written once, in ``pyproject.toml``, and read here from the installed
+package's metadata.
 """
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("breather")
+except PackageNotFoundError:  # run from a source tree that was never installed
+    __version__ = "0+unknown"
