@@ -13,8 +13,10 @@ SYSTEM_COMMANDS := sclang scsynth jackd jack_lsp espeak-ng oscsend
 
 # pytest runs from here with the options in python/pyproject.toml (-c), rooted here.
 PYTEST := $(VENV)/bin/pytest -c python/pyproject.toml --rootdir .
-# What ruff and mypy check, with the settings in python/pyproject.toml.
+# What ruff and mypy check, with the settings in python/pyproject.toml; the tests and
+# examples need no annotations, but what they annotate is checked.
 LINTED := python/src tests/python tests/*.py examples/mirror_client.py
+MYPY := $(VENV)/bin/mypy --config-file python/pyproject.toml
 
 # make demo [TEXT="..."] [TEXT_FILE=path]: speaks through the sound card (JACK or PipeWire's
 # JACK), or through JACK's dummy driver when there is none, and records the take into out/.
@@ -28,7 +30,8 @@ test: setup lint
 
 lint: setup
 	$(VENV)/bin/ruff check --config python/pyproject.toml $(LINTED)
-	$(VENV)/bin/mypy --config-file python/pyproject.toml $(LINTED)
+	$(MYPY) python/src
+	$(MYPY) --allow-untyped-defs --allow-incomplete-defs $(filter-out python/src,$(LINTED))
 
 pytest: setup
 	tests/harness/with-jack.sh $(PYTEST) tests/python
