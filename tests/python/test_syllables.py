@@ -2,11 +2,13 @@
 
 import random
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from breather import normalize, syllables
+from breather import cmu, normalize, syllables
 
 PROSE = Path(__file__).parent / "data" / "prose.txt"
 
@@ -46,8 +48,8 @@ def test_agrees_with_the_cmu_dictionary_on_ordinary_prose():
     """At least 98% of the prose's words get the dictionary's count (first pronunciation)."""
     words = re.findall(r"[A-Za-z]+(?:'[a-z]+)?", PROSE.read_text())
     assert len(words) > 600
-    judged = [w for w in words if syllables.cmu_count(w.lower()) is not None]
-    agree = sum(syllables.count_word(w) == syllables.cmu_count(w.lower()) for w in judged)
+    judged = [w for w in words if cmu.syllable_count(w.lower()) is not None]
+    agree = sum(syllables.count_word(w) == cmu.syllable_count(w.lower()) for w in judged)
     assert len(judged) / len(words) > 0.97, "the fixture is ordinary prose: nearly all of it is in the dictionary"
     assert agree / len(judged) >= 0.98
 
@@ -58,7 +60,7 @@ def test_the_estimate_alone_agrees_with_the_dictionary_on_most_words():
     pyphen's hyphenation points alone agree about 61% of the time; the estimate reaches
     about 92% (mostly proper names are missed). The bar is set just below that.
     """
-    counts = syllables._cmu_counts()
+    counts = cmu.syllable_counts()
     words = sorted(w for w in counts if re.fullmatch(r"[a-z]+", w))
     sample = random.Random(1).sample(words, 5000)
     agree = sum(syllables.estimate(w) == counts[w] for w in sample)
@@ -90,3 +92,12 @@ def test_numbers_are_read_as_spoken():
     assert normalize.spoken_words("Dr.") == ["doctor"]
     assert normalize.spoken_words("dr") != ["doctor"], "without its period it is no abbreviation"
     assert normalize.spoken_words("12345678901234567890")[:2] == ["one", "two"]
+
+
+def test_normalize_uses_the_dictionary_without_importing_syllables():
+    """normalize and syllables share the CMU lookup in cmu.py; neither imports the other."""
+    code = ("import sys; from breather import normalize; normalize.spoken_words('HTML'); "
+            "print('breather.syllables' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "False"

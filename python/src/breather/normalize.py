@@ -14,6 +14,8 @@ import re
 
 from num2words import num2words
 
+from breather import cmu
+
 # Expanded only when written with a period ("Dr." but not "dr"); words that are also
 # ordinary English words ("no", "sun", "mar") are left out: "No." ends sentences.
 ABBREVIATIONS: dict[str, str] = {
@@ -79,8 +81,6 @@ def abbreviation_of(token: str) -> str | None:
 
 def spoken_words(token: str) -> list[str]:
     """The lower-case words a speaker says for one token; [] for pure punctuation."""
-    from breather.syllables import cmu_count
-
     token = token.replace("’", "'").replace("‘", "'")
     core = token.strip(_EDGE_PUNCT)
     if not core:
@@ -88,7 +88,7 @@ def spoken_words(token: str) -> list[str]:
     lower = core.lower()
     if lower in ABBREVIATIONS and has_abbreviation_period(token):
         return ABBREVIATIONS[lower].split()
-    if cmu_count(lower) is not None:
+    if cmu.syllable_count(lower) is not None:
         return [lower]
     if core[0] in _CURRENCY and _NUMBER.fullmatch(core[1:]):
         return _words(num2words(float(core[1:].replace(",", "")), to="currency", currency=_CURRENCY[core[0]]))
