@@ -10,14 +10,14 @@ import sys
 from pythonosc.dispatcher import Dispatcher
 from pythonosc.osc_server import BlockingOSCUDPServer
 
-STATES = {0: "idle", 1: "inspiration", 2: "expiration", 3: "hold"}
+from breather.protocol import state_label
 
 
 def frame(address: str, counter: int, time: float, lung: float, thorax: float, abdomen: float,
           neck: float, nostril: float, mouth: float, state: float) -> None:
     if counter % 15 == 0:  # four lines a second
         bar = "#" * int(lung * 100)
-        print(f"{address} {counter:6d} {time:8.2f}s {STATES.get(int(state), '?'):12s} lung {lung:.3f} {bar}")
+        print(f"{address} {counter:6d} {time:8.2f}s {state_label(state):12s} lung {lung:.3f} {bar}")
 
 
 def event(address: str, *args: object) -> None:

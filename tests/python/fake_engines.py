@@ -9,6 +9,8 @@ import time
 import numpy as np
 import soundfile
 
+from breather.tts import SAMPLE_RATE
+
 
 class ScriptedEngine:
     def voices(self):
@@ -19,10 +21,9 @@ class ScriptedEngine:
             time.sleep(3600)
         if "FAIL" in text:
             raise RuntimeError("scripted failure")
-        rate_hz = 22050
-        tone = 0.5 * np.sin(np.arange(int(0.01 * len(text) * rate_hz)) * 0.1)
+        tone = 0.5 * np.sin(np.arange(int(0.01 * len(text) * SAMPLE_RATE)) * 0.1)
         data = np.concatenate([np.zeros(1000), tone, np.zeros(2000)])
-        soundfile.write(path, data, rate_hz, subtype="PCM_16", format="WAV")
+        soundfile.write(path, data, SAMPLE_RATE, subtype="PCM_16", format="WAV")
 
 
 class BrokenEngine:
@@ -35,7 +36,6 @@ class SlowEngine(ScriptedEngine):
 
     def render(self, text, path, rate, volume, voice):
         time.sleep(1.2)
-        rate_hz = 22050
-        tone = 0.5 * np.sin(np.arange(int(0.06 * len(text) * rate_hz)) * 0.1)
+        tone = 0.5 * np.sin(np.arange(int(0.06 * len(text) * SAMPLE_RATE)) * 0.1)
         data = np.concatenate([np.zeros(500), tone, np.zeros(500)])
-        soundfile.write(path, data, rate_hz, subtype="PCM_16", format="WAV")
+        soundfile.write(path, data, SAMPLE_RATE, subtype="PCM_16", format="WAV")

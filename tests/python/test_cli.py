@@ -1,12 +1,15 @@
 """The breather command line, run as a real process: output and bad input."""
 
 import json
+import shutil
 import subprocess
 import sys
-import shutil
 from pathlib import Path
 
 import pytest
+
+from breather.groups import breath_groups
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR
 
 BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 PASSAGE = Path(__file__).parents[2] / "examples" / "passage.txt"
@@ -79,3 +82,16 @@ def test_bad_input_gets_one_line_and_status_2(args, stdin, message, tmp_path):
 def test_a_directory_is_unreadable(tmp_path):
     result = run("parse", str(tmp_path))
     assert result.returncode == 2 and result.stdout == b"" and b"cannot read" in result.stderr
+
+
+def test_parse_defaults_are_the_protocol_budget_and_urgency_rule():
+    """The default budget is BreathParams' lengthUtterance (13.94, not 14) and the urgency
+    limit URGENCY_FACTOR times it: a "." 28 characters ahead is just out of reach."""
+    text = "cat " * 20 + "at. more words here."
+    default = json.loads(run("parse", "--json", "-", stdin=text.encode()).stdout)
+    expected = breath_groups(text, DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR * DEFAULT_LENGTH_UTTERANCE)
+    assert [(g["start"], g["end"], g["break"]) for g in default] == [(g.start, g.end, g.brk) for g in expected]
+    assert default[0]["break"] == "word"
+    old = json.loads(run("parse", "--json", "--syllables", "14", "--urgency-limit", "28", "-", stdin=text.encode()).stdout)
+    assert old[0]["break"] == "."
+    assert f"default {DEFAULT_LENGTH_UTTERANCE:.2f}" in " ".join(run("parse", "--help").stdout.decode().split())

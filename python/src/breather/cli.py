@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Callable, NoReturn, Sequence
 
 from breather import __version__, cache, groups, speech, syllables, takes, tts
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_RATE, URGENCY_FACTOR
 from breather.service import SidecarService
 
 
@@ -79,10 +80,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     parse = commands.add_parser("parse", help="split a text into breath groups")
     parse.add_argument("file", nargs="?", default="-", metavar="FILE|-", help="the text (default: stdin)")
-    parse.add_argument("--syllables", type=_positive_number, default=14.0, metavar="N",
-                       help="lengthUtterance: the syllable budget of a group (default 14)")
+    parse.add_argument("--syllables", type=_positive_number, default=DEFAULT_LENGTH_UTTERANCE, metavar="N",
+                       help="lengthUtterance: the syllable budget of a group "
+                            f"(default {DEFAULT_LENGTH_UTTERANCE:.2f}, BreathParams' default)")
     parse.add_argument("--urgency-limit", type=_limit, default=None, metavar="C",
-                       help="urgencyLimit in characters (default: twice the budget)")
+                       help=f"urgencyLimit in characters (default: {URGENCY_FACTOR:g} times the budget)")
     parse.add_argument("--markers", type=_markers, default=groups.DEFAULT_MARKERS, metavar="M",
                        help='pause markers in priority order, one character each, \\n for a line break (default "._")')
     parse.add_argument("--lang", type=_language, default="en", help="language (default en)")
@@ -137,8 +139,8 @@ def _setting(value: str) -> tuple[str, float]:
 
 
 def _voice_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--rate", type=_positive_number, default=tts.DEFAULT_RATE, metavar="R",
-                        help=f"speech rate in words per minute (default {tts.DEFAULT_RATE:g})")
+    parser.add_argument("--rate", type=_positive_number, default=DEFAULT_RATE, metavar="R",
+                        help=f"speech rate in words per minute (default {DEFAULT_RATE:g})")
     parser.add_argument("--volume", type=float, default=1.0, metavar="V", help="TTS volume 0..1 (default 1)")
     parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the engine's)")
 
@@ -188,8 +190,7 @@ def _run_syllables(args: argparse.Namespace) -> str:
 
 def _run_parse(args: argparse.Namespace) -> str:
     text = _read_text(args.file)
-    limit = args.urgency_limit if args.urgency_limit is not None else 2 * args.syllables
-    found = groups.breath_groups(text, args.syllables, limit, args.markers, args.lang)
+    found = groups.breath_groups(text, args.syllables, args.urgency_limit, args.markers, args.lang)
     if args.json:
         return json.dumps([g.as_dict() for g in found], ensure_ascii=False) + "\n"
     lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {g.brk:<4} {g.spoken}\n" for g in found]

@@ -43,6 +43,7 @@ from dataclasses import asdict, dataclass
 from itertools import accumulate
 
 from breather import normalize, syllables
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR
 
 DEFAULT_MARKERS: tuple[str, ...] = (".", "_")
 ALLOWED_MARKERS = frozenset(".,;:?!_\n-–—…")
@@ -195,12 +196,17 @@ class TextIndex:
 
 def breath_groups(
     text: str,
-    length_utterance: float = 14,
-    urgency_limit: float = 28,
+    length_utterance: float = DEFAULT_LENGTH_UTTERANCE,
+    urgency_limit: float | None = None,
     markers: tuple[str, ...] = DEFAULT_MARKERS,
     lang: str = "en",
 ) -> list[BreathGroup]:
-    """All breath groups of a text, in order; they tile it exactly."""
+    """All breath groups of a text, in order; they tile it exactly.
+
+    ``urgency_limit`` defaults to the paper's rule, ``URGENCY_FACTOR`` times the budget.
+    """
+    if urgency_limit is None:
+        urgency_limit = default_urgency_limit(length_utterance)
     check_budget(length_utterance, urgency_limit)
     index = TextIndex(text, markers, lang)
     groups: list[BreathGroup] = []
@@ -210,6 +216,11 @@ def breath_groups(
         groups.append(group)
         offset = group.end
     return groups
+
+
+def default_urgency_limit(length_utterance: float) -> float:
+    """The urgency limit in characters when none is given: the paper's 2 x budget."""
+    return URGENCY_FACTOR * length_utterance
 
 
 def check_budget(length_utterance: float, urgency_limit: float) -> None:

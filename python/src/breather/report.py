@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 import soundfile
 
-STATES = {0: "idle", 1: "inspiration", 2: "expiration", 3: "hold"}
+from breather.protocol import state_label
+
 FRAME_COLUMNS = ["time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame"]
 
 
@@ -69,7 +70,7 @@ def frames_from_buffer(values: np.ndarray, duration: float, rate: int = 60) -> l
     rows = []
     for k in range(count):
         v = values[k]
-        rows.append([k / rate, STATES.get(int(round(float(v[6]))), "idle"), *map(float, v[:6]), k + 1])
+        rows.append([k / rate, state_label(float(v[6])), *map(float, v[:6]), k + 1])
     return rows
 
 

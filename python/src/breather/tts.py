@@ -25,14 +25,14 @@ import time
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
+
 DEFAULT_ENGINE = "breather.tts:Pyttsx3Engine"
-DEFAULT_RATE = 175.0  # words per minute: espeak-ng's own default speed
+# espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV the engine writes has this rate.
+SAMPLE_RATE = 22050
 RATE_RANGE = (80.0, 450.0)  # what espeak-ng accepts
 DEFAULT_TIMEOUT = 5.0
 RESTART_BACKOFF = 5.0  # seconds between tries to start an engine that failed to start
-# Seconds per syllable at DEFAULT_RATE, for estimates when TTS fails: espeak-ng's English
-# voice at 175 wpm, measured over the test prose (about 4.6 syllables per second).
-SECONDS_PER_SYLLABLE = 0.215
 _CONTEXT = multiprocessing.get_context("spawn")
 
 
@@ -46,7 +46,7 @@ class TTSRequestError(TTSError):
 
 @dataclass(frozen=True)
 class VoiceSettings:
-    rate: float = DEFAULT_RATE  # words per minute
+    rate: float = float(DEFAULT_RATE)  # words per minute
     volume: float = 1.0  # 0..1, the TTS engine's own volume
     voice: str = ""  # an engine voice id; "" for the engine's default
 
@@ -77,11 +77,8 @@ class Pyttsx3Engine:
     through pyttsx3's own espeak-ng binding, synchronously. pyttsx3 2.99's ``save_to_file``
     polls espeak-ng's asynchronous callbacks and, seen here, now and then writes an empty
     file or loses the last buffer, which would break sync; and its ``setProperty`` only
-    queues a change for ``runAndWait``, so the driver is told directly. espeak-ng speaks at
-    22,050 Hz, as pyttsx3 assumes.
+    queues a change for ``runAndWait``, so the driver is told directly.
     """
-
-    SAMPLE_RATE = 22050
 
     def __init__(self) -> None:
         import pyttsx3
@@ -129,7 +126,7 @@ class Pyttsx3Engine:
         if not self._done.wait(60):
             raise TTSError("espeak-ng did not finish the text")
         samples = np.frombuffer(b"".join(self._chunks), dtype=np.int16)
-        soundfile.write(path, samples, self.SAMPLE_RATE, subtype="PCM_16", format="WAV")
+        soundfile.write(path, samples, SAMPLE_RATE, subtype="PCM_16", format="WAV")
 
 
 def engine_version() -> str:
