@@ -2,7 +2,8 @@
 
 Parses 1 MB and 4 MB of prose (the test fixture repeated, with its numbers and
 abbreviations) and prints the best of three runs for each and their ratio. A linear parser gives a
-ratio near 4; the goal is 1 MB in under 1 s and a ratio under 4.5.
+ratio near 4; the goal is 1 MB in under 1 s and a ratio under 4.5. Then a million characters of Chinese
+without spaces, where every character is a word. All with the default budget and urgency rule.
 Run: .venv/bin/python tests/bench_parse.py
 """
 
@@ -12,14 +13,16 @@ from pathlib import Path
 from breather import syllables
 from breather.groups import breath_groups
 
+CHINESE = "我们今天去公园散步，然后回家吃饭。天气很好，风也不大。"
+
 PROSE = (Path(__file__).parent / "python" / "data" / "prose.txt").read_text()
 
 
-def text_of(size: int) -> str:
+def text_of(size: int, prose: str = PROSE) -> str:
     # Numbered paragraphs, so that the words are not all the same few hundred.
     parts, total, n = [], 0, 0
     while total < size:
-        piece = f"Chapter {n}. {PROSE}\n\n"
+        piece = f"Chapter {n}. {prose}\n\n"
         parts.append(piece)
         total += len(piece)
         n += 1
@@ -32,7 +35,7 @@ def seconds(text: str, repeats: int = 3) -> tuple[float, int]:
     for _ in range(repeats):
         syllables.count_word.cache_clear()
         start = time.perf_counter()
-        count = len(breath_groups(text, 14, 28))
+        count = len(breath_groups(text))
         best = min(best, time.perf_counter() - start)
     return best, count
 
@@ -45,6 +48,8 @@ def main() -> None:
     print(f"1 MB: {t1:.3f} s ({g1} groups)")
     print(f"4 MB: {t4:.3f} s ({g4} groups)")
     print(f"ratio 4 MB / 1 MB: {t4 / t1:.2f}  (linear = 4.0; goal < 4.5, and 1 MB < 1 s)")
+    tc, gc = seconds(text_of(1_000_000, CHINESE * 40))
+    print(f"1 M characters of Chinese (each a word): {tc:.3f} s ({gc} groups)")
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ def test_parse_json_tiles_the_file():
 
 
 def test_parse_reads_stdin_and_takes_options():
-    text = "One, two; three. Four_ five six seven eight nine ten.".encode()
+    text = b"One, two; three. Four_ five six seven eight nine ten."
     result = run("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._", "-", stdin=text)
     assert result.returncode == 0, result.stderr
     groups = json.loads(result.stdout)
@@ -92,6 +92,7 @@ def test_parse_defaults_are_the_protocol_budget_and_urgency_rule():
     expected = breath_groups(text, DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR * DEFAULT_LENGTH_UTTERANCE)
     assert [(g["start"], g["end"], g["break"]) for g in default] == [(g.start, g.end, g.brk) for g in expected]
     assert default[0]["break"] == "word"
-    old = json.loads(run("parse", "--json", "--syllables", "14", "--urgency-limit", "28", "-", stdin=text.encode()).stdout)
+    old = run("parse", "--json", "--syllables", "14", "--urgency-limit", "28", "-", stdin=text.encode())
+    old = json.loads(old.stdout)
     assert old[0]["break"] == "."
     assert f"default {DEFAULT_LENGTH_UTTERANCE:.2f}" in " ".join(run("parse", "--help").stdout.decode().split())

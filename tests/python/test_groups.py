@@ -1,11 +1,16 @@
 """The breath-group parser: the paper's algorithm, and the groups tiling the text."""
 
 import re
+import unicodedata
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from breather.groups import DEFAULT_MARKERS, TextIndex, breath_groups, parse_markers, spoken_text
+from breather.syllables import SYLLABIC_CHARS
+
+CJK_SYLLABLE = re.compile(f"[{SYLLABIC_CHARS}]")
 
 PAPER_EXAMPLE = "Hello there. I was wondering_ whether you could help me."
 
@@ -26,9 +31,25 @@ def assert_tiles(text, groups):
 
 def assert_no_word_split(text, groups):
     for g in groups[:-1]:
-        # The character before the break is white space, or the next group starts a word
-        # after white space: never a break between two non-space characters.
-        assert g.text[-1].isspace() or not text[g.end].isspace() and text[g.end - 1].isspace(), (g, text[g.end:g.end + 5])
+        # The group ends with white space, or the next one starts with a CJK syllable (a word
+        # of its own): never a break between two other non-space characters.
+        assert g.text[-1].isspace() or CJK_SYLLABLE.match(text[g.end]), (g, text[g.end:g.end + 5])
+
+
+def assert_spoken_keeps_what_is_said(text, spoken):
+    """`spoken` is the text without "_", with single spaces, and without only symbols and
+    marks (emoji, their joiners and selectors): every letter, digit and punctuation stays."""
+    assert "_" not in spoken and spoken == " ".join(spoken.split())
+    said = iter(spoken.replace(" ", ""))
+    expected = next(said, None)
+    for ch in text:
+        if ch.isspace() or ch == "_":
+            continue
+        if ch == expected:
+            expected = next(said, None)
+        else:
+            assert unicodedata.category(ch) in ("So", "Sk", "Mn", "Me", "Cf"), (ch, text, spoken)
+    assert expected is None, (spoken, text)
 
 
 def test_breaks_at_the_period_within_the_urgency_limit():
@@ -164,7 +185,8 @@ def test_groups_of_read_prose_have_the_budget_on_average():
 _pieces = st.sampled_from(
     ["word", "Dr.", "3.14", "e.g.", "end.", "_", "__", ".", "...", " ", "  ", "\t", "\n", "\r\n",
      "\u00a0", "\u2028", "é", "naïve", "日本語の文", "😀", "👩‍👩‍👧", "שלום", "مرحبا", "1999", "$42.50",
-     "I'm", "—", ",", ";", "?!", "x" * 1000, "\u200b", "\x00", "A.", "e\u0301"]
+     "I'm", "—", ",", ";", "?!", "x" * 1000, "\u200b", "\x00", "A.", "e\u0301",
+     "今天天气很好。", "、", "，", "！", "？", "「東京」", "안녕하세요", "コーヒー", "文.", "👍🏽", "1️⃣", "❤️", "©"]
 )
 adversarial = st.lists(_pieces, max_size=60).map("".join)
 anything = st.text(max_size=300)
@@ -178,8 +200,8 @@ def test_groups_tile_any_text_and_never_split_a_word(text, budget, limit, marker
     assert_tiles(text, groups)
     assert_no_word_split(text, groups)
     for g in groups:
-        assert g.spoken == " ".join(g.text.replace("_", " ").split())
-        assert "_" not in g.spoken
+        assert_spoken_keeps_what_is_said(g.text, g.spoken)
+        assert not re.search("[😀👩👧👍]", g.spoken)
         assert g.brk in (*parse_markers(markers), "word", "end")
     if groups:
         assert groups[-1].brk == "end" or groups[-1].end == len(text)
@@ -196,3 +218,40 @@ def test_a_group_reaches_its_budget_unless_it_is_the_last(words, budget):
     for g in groups:
         if g.brk == "word":
             assert g.syllables >= budget
+
+
+def test_cjk_punctuation_breaks_like_its_ascii_counterpart():
+    text = "今天天气很好。我们去公园散步吧！然后回家吃饭、看电视、睡觉。"
+    groups = breath_groups(text, length_utterance=6, urgency_limit=12, markers=(".", "!"))
+    assert_tiles(text, groups)
+    assert texts(groups)[:2] == ["今天天气很好。", "我们去公园散步吧！"]
+    assert [g.brk for g in groups[:2]] == [".", "!"]
+    commas = breath_groups("回家吃饭、看电视，睡觉", length_utterance=3, urgency_limit=6, markers=(",",))
+    assert texts(commas) == ["回家吃饭、", "看电视，", "睡觉"]
+    assert [g.brk for g in commas] == [",", ",", "end"]
+    assert parse_markers("。、！") == (".", ",", "!")
+    assert TextIndex('He said "stop。」 Then').marker_words["."] == [2]
+
+
+def test_cjk_text_without_spaces_is_split_by_the_budget():
+    """Each ideograph, kana or Hangul syllable is a word of about one syllable."""
+    text = "我们今天去公园散步然后回家吃饭" * 30  # 450 syllables, no space, no marker
+    groups = breath_groups(text, length_utterance=14)
+    assert_tiles(text, groups)
+    assert len(groups) == 33 and max(g.syllables for g in groups) == 14
+    assert [g.syllables for g in breath_groups("コーヒーを飲みます", 100)] == [9]
+    assert [g.text for g in breath_groups("안녕하세요 여러분", 3, 0)] == ["안녕하", "세요 여", "러분"]
+
+
+def test_an_ascii_period_after_an_ideograph_is_no_initial():
+    assert TextIndex("日本語. 次").marker_words["."] == [2]
+    assert TextIndex("J. Doe").marker_words["."] == []
+
+
+def test_emoji_are_not_spoken_and_the_text_still_tiles():
+    text = "Hello 😀 there 👩‍👩‍👧! Thumbs 👍🏽 up 1️⃣ ❤️ ☀ ⭐. © 25° → ok"
+    groups = breath_groups(text, length_utterance=100)
+    assert_tiles(text, groups)
+    assert groups[0].spoken == "Hello there ! Thumbs up 1 . © 25° → ok"
+    assert spoken_text("😀 😀") == ""
+    assert [g.syllables for g in breath_groups("😀 👍🏽", 5)] == [0]

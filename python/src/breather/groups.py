@@ -12,23 +12,31 @@ A breath group is the stretch of text spoken on one breath. From a start offset:
 
 What the paper leaves open, decided here:
 
-- *Words* are maximal runs of non-white-space characters. A group always ends at a word
-  boundary, and the white space after its last word belongs to it, so the groups tile the
-  text exactly: joined, they give back the original, character for character. Leading
-  white space belongs to the first group.
+- *Words* are maximal runs of non-white-space characters, except in Chinese, Japanese and
+  Korean, which are written without spaces: each Han ideograph, kana or Hangul syllable
+  (``syllables.SYLLABIC_CHARS``, about one syllable each) starts a word of its own, which
+  takes the punctuation after it (``文。``), so that the budget can split such text. A group
+  always ends at a word boundary, and the white space after its last word belongs to it,
+  so the groups tile the text exactly: joined, they give back the original, character for
+  character. Leading white space belongs to the first group.
 - *A marker* counts where a word ends with it (closing quotes and brackets after it are
-  allowed: ``end."``) and ``"\\n"`` counts where the white space after a word holds a line
-  break. A "." is no marker after a title or Latin abbreviation ("Dr.", "e.g.") or a
-  single-letter initial ("J."), and never inside a word ("3.14", "p.m" in "p.m.," is fine:
-  the token ends with ","). Marker distance is counted in characters from the end of the
-  word that reached the budget to the end of the word carrying the marker.
+  allowed: ``end."``, ``文。」``) and ``"\\n"`` counts where the white space after a word
+  holds a line break. Full-width and CJK punctuation counts as its ASCII counterpart
+  (``MARKER_EQUIVALENTS``: "。" as ".", "、" and "，" as ",", "！" as "!"...). A "." is
+  no marker after a title or Latin abbreviation ("Dr.", "e.g.") or a single-letter initial
+  ("J."), and never inside a word ("3.14", "p.m" in "p.m.," is fine: the token ends with
+  ","). Marker distance is counted in characters from the end of the word that reached
+  the budget to the end of the word carrying the marker.
 - *A tie* between a forward and a backward marker of the same kind goes backward: the
   breath comes earlier and the group stays within its budget.
 - *A single word longer than the budget* stays whole: it is a group of its own.
 - *Text that ends before the budget* is one last group, with break ``"end"``.
 - *The underscore* marks a pause and is never spoken: it is removed from ``spoken``.
 - *Runs of white space*, tabs and line ends collapse to one space in ``spoken``.
-- Empty text gives no groups; text with no words (only white space or markers) gives one
+- *Emoji and other pictographs* (``_PICTOGRAPHS``, with their joiners, skin tones and
+  variation selectors) count no syllables, and they are left out of ``spoken``: espeak-ng
+  would read them by name ("grinning face"). They stay in ``text``, which still tiles.
+- Empty text gives no groups; text with no words (only white space, markers or emoji) gives one
   group whose ``spoken`` is empty, so that the text is still tiled.
 
 Parsing is linear in the text: the words, their syllables and the marker positions are
@@ -44,12 +52,30 @@ from itertools import accumulate
 
 from breather import normalize, syllables
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR
+from breather.syllables import SYLLABIC_CHARS
 
 DEFAULT_MARKERS: tuple[str, ...] = (".", "_")
 ALLOWED_MARKERS = frozenset(".,;:?!_\n-–—…")
-_CLOSERS = "\"'“”‘’»)]}"
-_WORD = re.compile(r"\S+")
-_INITIAL = re.compile(r"[^\W\d_]\.")
+# Punctuation of other scripts that ends a word as an allowed marker does: it counts as that
+# marker, so that "。" breaks where "." would. (Full-width and small forms, CJK, Arabic, Devanagari.)
+MARKER_EQUIVALENTS = {
+    "。": ".", "．": ".", "｡": ".", "﹒": ".", "।": ".", "॥": ".",
+    "、": ",", "，": ",", "､": ",", "﹐": ",", "﹑": ",", "،": ",",
+    "；": ";", "﹔": ";", "؛": ";", "：": ":", "﹕": ":",
+    "？": "?", "﹖": "?", "؟": "?", "⁇": "?", "⁈": "?", "⁉": "?",
+    "！": "!", "﹗": "!", "‼": "!", "－": "-", "‥": "…",
+}
+_CLOSERS = "\"'“”‘’»)]}）］｝」』】〕〉》〗〙〟＂＇"
+_OPENERS = "\"'“‘«([{（［｛「『【〔〈《〖〘〝＂＇"
+# Every CJK syllabic character starts a word; other words are runs of non-white-space.
+_WORD = re.compile(f"[{SYLLABIC_CHARS}][^\\s{SYLLABIC_CHARS}]*|[^\\s{SYLLABIC_CHARS}]+")
+_INITIAL = re.compile(f"(?![{SYLLABIC_CHARS}])[^\\W\\d_]\\.")  # "J." but not "文."
+# Emoji and other pictographs that espeak-ng reads by name: the emoji planes, Miscellaneous
+# Technical (⌚), Geometric Shapes (▶), Miscellaneous Symbols and Dingbats (☀ ❤), Miscellaneous
+# Symbols and Arrows (⭐). Letter-like signs that are words (© ™ °) and arrows stay.
+_PICTOGRAPHS = "\U0001f000-\U0001faff\u2300-\u23ff\u25a0-\u25ff\u2600-\u27bf\u2b00-\u2bff"
+_EMOJI_MARKS = "\ufe0e\ufe0f\u20e3\U000e0020-\U000e007f"  # variation selectors, keycap, tags
+_UNSPOKEN = re.compile(f"[{_PICTOGRAPHS}](?:[{_EMOJI_MARKS}]|\u200d[{_PICTOGRAPHS}])*|[{_EMOJI_MARKS}]")
 
 
 @dataclass(frozen=True)
@@ -70,12 +96,15 @@ class BreathGroup:
 
 
 def parse_markers(spec: str | None) -> tuple[str, ...]:
-    """Markers in priority order from a string of marker characters; "\\n" is a line break."""
+    """Markers in priority order from a string of marker characters; "\\n" is a line break.
+
+    A marker's equivalent ("。" for ".") names the same marker.
+    """
     if spec is None:
         return DEFAULT_MARKERS
     chars = spec.replace("\\n", "\n")
     markers: list[str] = []
-    for ch in chars:
+    for ch in (MARKER_EQUIVALENTS.get(c, c) for c in chars):
         if ch not in ALLOWED_MARKERS:
             shown = "\\n" if ch == "\n" else ch
             raise ValueError(f"unknown pause marker {shown!r}; use any of . , ; : ? ! _ - – — … \\n")
@@ -87,8 +116,8 @@ def parse_markers(spec: str | None) -> tuple[str, ...]:
 
 
 def spoken_text(text: str) -> str:
-    """The words of a slice as they are to be spoken: no underscores, single spaces."""
-    return " ".join(text.replace("_", " ").split())
+    """The words of a slice as they are to be spoken: no underscores, no emoji, single spaces."""
+    return " ".join(_UNSPOKEN.sub(" ", text).replace("_", " ").split())
 
 
 class TextIndex:
@@ -113,14 +142,15 @@ class TextIndex:
     def _markers_after(self, i: int, a: int, b: int) -> list[str]:
         token = self.text[a:b]
         bare = token.rstrip(_CLOSERS)
+        last = MARKER_EQUIVALENTS.get(bare[-1:], bare[-1:])
         found = []
         for m in self.markers:
             if m == "\n":
                 gap_end = self.word_starts[i + 1] if i + 1 < len(self.word_starts) else len(self.text)
                 if "\n" in self.text[b:gap_end] or "\r" in self.text[b:gap_end]:
                     found.append(m)
-            elif bare.endswith(m):
-                if m == "." and self._is_abbreviation(bare, i):
+            elif last == m:
+                if bare.endswith(".") and self._is_abbreviation(bare, i):
                     continue
                 found.append(m)
         return found
@@ -128,7 +158,7 @@ class TextIndex:
     def _is_abbreviation(self, bare: str, i: int) -> bool:
         if i + 1 == len(self.word_starts):
             return False  # the text ends here: the period ends a sentence after all
-        if _INITIAL.fullmatch(bare.lstrip("\"'“‘«([{")):
+        if _INITIAL.fullmatch(bare.lstrip(_OPENERS)):
             return True
         abbreviation = normalize.abbreviation_of(bare)
         return abbreviation in normalize.NON_FINAL_ABBREVIATIONS

@@ -8,6 +8,12 @@ abbreviations, acronyms, compounds; see ``normalize``), and words it does not li
 get an estimate: pyphen's hyphenation points split the word, and vowel-group rules count
 the syllables of each piece. Other languages use pyphen's dictionary for the language and
 the same estimate.
+
+Chinese, Japanese and Korean are written without spaces between words, and each Han
+ideograph, kana and Hangul syllable block (``SYLLABIC_CHARS``) is spoken as about one
+syllable (a mora, for kana): each counts one, in any language, and the breath-group parser
+treats each as a word of its own so that the budget can split such text. Characters that
+are no letters (punctuation, emoji, symbols) count nothing.
 """
 
 from __future__ import annotations
@@ -22,8 +28,15 @@ from breather import cmu, normalize
 # Vowel letters for the estimate: Latin vowels with their accented forms, plus y.
 _VOWELS = "aeiouyàáâãäåæèéêëìíîïòóôõöøœùúûüýÿāăąēĕėęěīĭįıōŏőūŭůűų"
 _VOWEL_RUN = re.compile(f"[{_VOWELS}]+")
-# Each of these counts one syllable per character (Han, kana, hangul).
-_SYLLABIC_CHAR = re.compile(r"[\u3040-\u30ff\u3400-\u4dbf\u4e00-\u9fff\uac00-\ud7af\uf900-\ufaff]")
+# Characters spoken as about one syllable each (a regular-expression class): hiragana and
+# katakana letters with the long-vowel and iteration marks (not the combining voicing marks
+# or the middle dot, which are no morae), Han ideographs with 々 and 〇, Hangul syllables.
+SYLLABIC_CHARS = (
+    "\u3041-\u3096\u309d-\u309f\u30a1-\u30fa\u30fc-\u30ff\u31f0-\u31ff"
+    "\u3005\u3007\u3400-\u4dbf\u4e00-\u9fff\uf900-\ufaff\U00020000-\U0003134f"
+    "\uac00-\ud7a3"
+)
+_SYLLABIC_CHAR = re.compile(f"[{SYLLABIC_CHARS}]")
 # Vowel pairs that English speakers split into two syllables ("i-de-a", "cre-ate").
 _SPLIT_PAIRS = re.compile(
     r"(?<![gqst])(?:ia|io|iu|eo|ua|uo|ya|yo)"
@@ -72,11 +85,8 @@ def _english_silent_endings(word: str) -> int:
 def estimate(word: str, lang: str = "en") -> int:
     """Syllables of a word no dictionary lists: pyphen pieces, vowel groups in each."""
     word = word.lower()
-    letters = "".join(ch for ch in word if ch.isalpha())
-    if not letters:
-        return 0
-    syllabic = len(_SYLLABIC_CHAR.findall(letters))
-    latin = _SYLLABIC_CHAR.sub("", letters)
+    syllabic = len(_SYLLABIC_CHAR.findall(word))
+    latin = "".join(ch for ch in _SYLLABIC_CHAR.sub("", word) if ch.isalpha())
     if not latin:
         return syllabic
     hyphenator = _hyphenator(_pyphen_lang(lang))
