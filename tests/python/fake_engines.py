@@ -9,12 +9,12 @@ import time
 import numpy as np
 import soundfile
 
-from breather.tts import SAMPLE_RATE
+from breather.tts import SAMPLE_RATE, Voice
 
 
 class ScriptedEngine:
     def voices(self):
-        return ["fake/one"]
+        return [Voice("fake/one", "Fake One", ("xx", "xx-yy")), Voice("fake/two", "Fake Two", ("zz",))]
 
     def render(self, text, path, rate, volume, voice):
         if "HANG" in text:

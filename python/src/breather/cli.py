@@ -90,6 +90,11 @@ def build_parser() -> argparse.ArgumentParser:
     parse.add_argument("--lang", type=_language, default="en", help="language (default en)")
     parse.add_argument("--json", action="store_true", help="print one JSON array of groups")
 
+    voices = commands.add_parser("voices", help="list the TTS engine's voices: id, name, languages")
+    voices.add_argument("--json", action="store_true", help="print one JSON array of voices")
+    voices.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
+                        help="the TTS engine class (default pyttsx3 on espeak-ng)")
+
     measure = commands.add_parser("measure", help="render one text with TTS and measure it")
     measure.add_argument("text", metavar="TEXT")
     _voice_options(measure)
@@ -160,12 +165,16 @@ def _renderer(args: argparse.Namespace, workers: int) -> speech.SpeechRenderer:
         store = cache.RenderCache(args.cache, int(args.cache_max_mb * 1024 * 1024))
     except OSError as error:
         raise UsageError(f"cannot use cache directory {args.cache}: {error.strerror or error}") from None
-    try:
-        tts.load_engine_class(args.tts_engine)
-    except (ValueError, ImportError, AttributeError) as error:
-        raise UsageError(f"cannot load TTS engine {args.tts_engine!r}: {error}") from None
+    _load_engine(args.tts_engine)
     pool = tts.TTSPool(workers, args.tts_engine, args.tts_timeout)
     return speech.SpeechRenderer(store, pool)
+
+
+def _load_engine(spec: str) -> None:
+    try:
+        tts.load_engine_class(spec)
+    except (ValueError, ImportError, AttributeError) as error:
+        raise UsageError(f"cannot load TTS engine {spec!r}: {error}") from None
 
 
 def _read_text(name: str) -> str:
@@ -195,6 +204,31 @@ def _run_parse(args: argparse.Namespace) -> str:
         return json.dumps([g.as_dict() for g in found], ensure_ascii=False) + "\n"
     lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {g.brk:<4} {g.spoken}\n" for g in found]
     return "".join(lines)
+
+
+def _run_voices(args: argparse.Namespace) -> str:
+    """One voice a line, ``id<TAB>name<TAB>languages`` (comma-separated): sclang's
+    ``Breather.voices`` parses exactly this."""
+    _load_engine(args.tts_engine)
+    try:
+        worker = tts.TTSWorker(args.tts_engine)
+    except tts.TTSError as error:
+        raise UsageError(str(error), status=1) from None
+    found = worker.voices
+    worker.close()
+    if args.json:
+        listed = [{"id": v.id, "name": v.name, "languages": list(v.languages)} for v in found]
+        return json.dumps(listed, ensure_ascii=False) + "\n"
+    lines = []
+    for v in found:
+        languages = ",".join(_field(lang).replace(",", "") for lang in v.languages)
+        lines.append(f"{_field(v.id)}\t{_field(v.name)}\t{languages}\n")
+    return "".join(lines)
+
+
+def _field(text: str) -> str:
+    """A field of the plain voice list, on one line and without tabs: its format holds."""
+    return " ".join(text.split())
 
 
 def _run_measure(args: argparse.Namespace) -> str:
@@ -278,8 +312,8 @@ def _run_demo(args: argparse.Namespace) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="breather: %(message)s")
     parser = build_parser()
-    commands = {"syllables": _run_syllables, "parse": _run_parse, "measure": _run_measure, "serve": _run_serve,
-                "render": _run_render, "report": _run_report, "demo": _run_demo}
+    commands = {"syllables": _run_syllables, "parse": _run_parse, "voices": _run_voices, "measure": _run_measure,
+                "serve": _run_serve, "render": _run_render, "report": _run_report, "demo": _run_demo}
     try:
         args = parser.parse_args(argv)
         output = commands[args.command](args)

@@ -6,24 +6,28 @@ lives in a process of its own (``TTSWorker``), and a small pool of them serves r
 costs only that worker: it is killed and replaced, and the caller gets a ``TTSError``. A
 stuck render never blocks the other requests.
 
-An engine is any class with ``voices() -> list[str]`` and
+An engine is any class with ``voices() -> list[Voice]`` and
 ``render(text, path, rate, volume, voice)``; ``Pyttsx3Engine`` is the real one, and
 ``--tts-engine module:Class`` picks another (tests use it to make an engine hang).
+
+A voice may be asked for by its engine id (``sit/cmn``), by the last part of the id
+(``cmn``) or by a language code (``zh``); ``resolve_voice`` finds the id, in that order, and
+an unknown voice is refused with the close matches named.
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import difflib
 import importlib
 import multiprocessing
 import multiprocessing.connection
-import os
 import queue
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
 
 from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
 
@@ -42,6 +46,40 @@ class TTSError(Exception):
 
 class TTSRequestError(TTSError):
     """The engine is well but refused this request (an unknown voice, text it cannot say)."""
+
+
+@dataclass(frozen=True)
+class Voice:
+    """One voice of an engine: its id (what the engine is given), a name, its languages."""
+
+    id: str
+    name: str
+    languages: tuple[str, ...] = ()
+
+
+def resolve_voice(requested: str, voices: list[Voice]) -> str:
+    """The id of the voice meant by ``requested``: "" (the engine's default) stays "".
+
+    Tried in order, ignoring case: an exact id; an id whose last path part it is ("cmn" for
+    "sit/cmn"); a voice of that language, one whose first language it is before one that
+    also speaks it ("pt" is "roa/pt", not "roa/pt-br"). Raises TTSRequestError otherwise.
+    """
+    if not requested:
+        return ""
+    wanted = requested.lower()
+    for matches in (
+        [v for v in voices if v.id.lower() == wanted],
+        [v for v in voices if v.id.lower().rsplit("/", 1)[-1] == wanted],
+        [v for v in voices if v.languages and v.languages[0].lower() == wanted],
+        [v for v in voices if wanted in (lang.lower() for lang in v.languages)],
+    ):
+        if matches:
+            return matches[0].id
+    names = {v.id.lower() for v in voices} | {v.id.lower().rsplit("/", 1)[-1] for v in voices}
+    names |= {lang.lower() for v in voices for lang in v.languages}
+    close = difflib.get_close_matches(wanted, sorted(names), n=5, cutoff=0.6)
+    hint = f"; close: {', '.join(close)}" if close else ""
+    raise TTSRequestError(f"unknown voice {requested!r}{hint} (`breather voices` lists them)")
 
 
 @dataclass(frozen=True)
@@ -64,10 +102,35 @@ def estimate_duration(syllables: int, rate: float = DEFAULT_RATE) -> float:
     return syllables * SECONDS_PER_SYLLABLE * DEFAULT_RATE / rate
 
 
-class Engine(Protocol):
-    def voices(self) -> list[str]: ...
+class _EspeakVoice(ctypes.Structure):
+    """espeak_VOICE of espeak-ng's speak_lib.h. ``languages`` is read as raw memory: it holds
+    several entries, each a priority byte and a NUL-terminated code, ended by a zero byte,
+    and pyttsx3's binding (a c_char_p) reads only the first."""
 
-    def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None: ...
+    _fields_ = [("name", ctypes.c_char_p), ("languages", ctypes.c_void_p), ("identifier", ctypes.c_char_p),
+                ("gender", ctypes.c_ubyte), ("age", ctypes.c_ubyte), ("variant", ctypes.c_ubyte),
+                ("xx1", ctypes.c_ubyte), ("score", ctypes.c_int), ("spare", ctypes.c_void_p)]
+
+
+def _espeak_voices(library: ctypes.CDLL) -> list[Voice]:
+    """Every voice espeak-ng lists, with all its languages; ids lower-case, as pyttsx3 gives them."""
+    prototype = ctypes.CFUNCTYPE(ctypes.POINTER(ctypes.POINTER(_EspeakVoice)), ctypes.c_void_p)
+    listed = prototype(("espeak_ListVoices", library))(None)
+    voices = []
+    i = 0
+    while listed[i]:
+        entry = listed[i].contents
+        languages = []
+        address = entry.languages
+        while address and ctypes.string_at(address, 1) != b"\0":
+            code = ctypes.string_at(address + 1)  # up to its NUL
+            languages.append(code.decode("utf-8", "replace"))
+            address += 2 + len(code)
+        identifier = (entry.identifier or b"").decode("utf-8", "replace").lower()
+        name = " ".join((entry.name or b"").decode("utf-8", "replace").split())  # "Cherokee " has a space
+        voices.append(Voice(identifier, name, tuple(languages)))
+        i += 1
+    return voices
 
 
 class Pyttsx3Engine:
@@ -90,7 +153,7 @@ class Pyttsx3Engine:
         if self._driver is None:
             raise TTSError("this pyttsx3 version has no espeak driver where Breather expects it")
         self._default_voice = self._driver.getProperty("voice")
-        self._voices = [v.id for v in self._driver.getProperty("voices")]
+        self._voices = _espeak_voices(_espeak.dll)
         self._chunks: list[bytes] = []
         self._done = threading.Event()
         _espeak.SetSynthCallback(self._collect)
@@ -106,7 +169,7 @@ class Pyttsx3Engine:
             i += 1
         return 0
 
-    def voices(self) -> list[str]:
+    def voices(self) -> list[Voice]:
         return list(self._voices)
 
     def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None:
@@ -157,19 +220,21 @@ def load_engine_class(spec: str) -> type:
 def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) -> None:
     try:
         engine = load_engine_class(engine_spec)()
-        voices = set(engine.voices())
+        voices: list[Voice] = list(engine.voices())
     except Exception as error:  # noqa: BLE001 - any failure to start is reported as such
         conn.send(("failed", f"the TTS engine did not start: {error}"))
         return
-    conn.send(("ready", sorted(voices)))
+    conn.send(("ready", voices))
     while True:
         try:
             job = conn.recv()
         except EOFError:
             return
         text, path, rate, volume, voice = job
-        if voice and voice not in voices:
-            conn.send(("error", f"unknown voice {voice!r}"))
+        try:
+            voice = resolve_voice(voice, voices)
+        except TTSRequestError as error:
+            conn.send(("error", str(error)))
             continue
         try:
             engine.render(text, path, rate, volume, voice)
@@ -188,7 +253,7 @@ class TTSWorker:
         self._process = _CONTEXT.Process(target=_worker_main, args=(child, engine_spec), daemon=True)
         self._process.start()
         child.close()
-        self.voices: list[str] = []
+        self.voices: list[Voice] = []
         if not parent.poll(start_timeout):
             self.close()
             raise TTSError(f"the TTS engine did not start within {start_timeout:g} s")
@@ -213,9 +278,6 @@ class TTSWorker:
         if status != "ok":
             raise TTSRequestError(message)
 
-    def alive(self) -> bool:
-        return self._process.is_alive()
-
     def close(self) -> None:
         with contextlib.suppress(OSError):
             self._conn.close()
@@ -236,7 +298,7 @@ class TTSPool:
         self._restart_guard = threading.Lock()
         self._last_failed_start = 0.0
         self.start_error: str | None = None
-        self.voices: list[str] = []
+        self.voices: list[Voice] = []
         starters = [threading.Thread(target=self._add_worker, daemon=True) for _ in range(size)]
         for t in starters:
             t.start()
