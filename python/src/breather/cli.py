@@ -11,14 +11,19 @@ import argparse
 import json
 import logging
 import os
+import signal
 import sys
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, NoReturn, Sequence
+from typing import NoReturn
 
 from breather import __version__, cache, groups, speech, syllables, takes, tts
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_RATE, URGENCY_FACTOR
 from breather.service import SidecarService
+
+# The exit status of a command stopped by Ctrl-C, as shells give it: 128 + SIGINT.
+INTERRUPTED = 128 + signal.SIGINT
 
 
 class UsageError(Exception):
@@ -34,7 +39,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _checked(convert: type, accept: Callable[[float], bool], what: str) -> Callable[[str], float]:
+def _checked(convert: Callable[[str], float], accept: Callable[[float], bool], what: str) -> Callable[[str], float]:
     """An argparse type: `convert` the text, then require `accept` of the number."""
     def parse(value: str) -> float:
         try:
@@ -299,7 +304,7 @@ def _run_demo(args: argparse.Namespace) -> str:
     if args.text is not None:
         text = args.text
     else:
-        text = _read_text(args.text_file or str(takes.SC_DIR.parent / "examples" / "passage.txt"))
+        text = _read_text(args.text_file or str(_default_passage()))
     if not text.strip():
         raise UsageError("there is nothing to say")
     try:
@@ -307,6 +312,13 @@ def _run_demo(args: argparse.Namespace) -> str:
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
     return "".join(f"{path}\n" for path in files)
+
+
+def _default_passage() -> Path:
+    try:
+        return takes.default_passage()
+    except takes.TakeError as error:
+        raise UsageError(f"{error}; or give --text or --text-file", error.status) from None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -320,5 +332,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as error:
         print(f"breather: {error}", file=sys.stderr)
         return error.status
+    except KeyboardInterrupt:
+        print("breather: interrupted", file=sys.stderr)
+        return INTERRUPTED
     sys.stdout.write(output)
     return 0

@@ -8,27 +8,59 @@ the start of the recording, and the lung volume it was breathed in to) and ``NAM
 plot in the manner of Figure 4 of the paper: lung, thorax, abdomen and neck as a saw-tooth
 above the waveform, with the inspirations, the speech and each group's text marked.
 
-SuperCollider writes a ``timeline.tsv`` (byte offsets and times, numbers only), the sound,
-and the frames (real time: a CSV; offline: ``frames.wav``, one sample of seven control
-values a frame); this module does the rest. Numbers are written with fixed precision,
-so the same take gives the same files, byte for byte.
+SuperCollider writes numbers only, in full precision, and this module does the rest:
+``timeline.tsv`` (byte offsets and times of the breath groups), the sound, and the frames.
+In real time (``demo.scd``) the frames are ``frames.tsv``, one row per mirrored frame with
+the header ``frame time lung thorax abdomen neck nostril mouth state`` (tab-separated; the
+state is its numeric code). Offline (``BreatherRender``) they are ``frames.wav``, one sample
+of seven control values per frame, at the frame rate that ``info.tsv`` gives (lines of
+``key<TAB>value``: ``frameRate``, ``sampleRate``). Both become NAME-frames.csv through one
+function, ``frames_csv``, with fixed precision, so the same take gives the same files, byte
+for byte, and a live take's frames look like an offline one's.
+
+The plot needs matplotlib (the ``plot`` extra); it is imported only when a plot is drawn.
 """
 
 from __future__ import annotations
 
 import csv
+import importlib.util
 import io
 import json
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 import soundfile
 
 from breather.protocol import state_label
 
-FRAME_COLUMNS = ["time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame"]
+# The columns of demo.scd's frames.tsv, as it writes them.
+FRAMES_TSV_COLUMNS = ["frame", "time", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state"]
+
+
+class Frame(NamedTuple):
+    """One mirrored frame, in the column order of NAME-frames.csv."""
+
+    time: float  # seconds from the start of the recording
+    state: str  # idle, inspiration, expiration or hold
+    lung: float
+    thorax: float
+    abdomen: float
+    neck: float
+    nostril: float
+    mouth: float
+    frame: int  # the frame counter
+
+
+FRAME_COLUMNS = list(Frame._fields)
+
+
+class ReportError(ValueError):
+    """What SuperCollider wrote is missing or malformed; the message names the file."""
 
 
 @dataclass(frozen=True)
@@ -36,16 +68,47 @@ class Take:
     name: str
     audio: np.ndarray  # frames x 2, float
     sample_rate: int
-    frames: list[list]  # rows of FRAME_COLUMNS
-    breaths: list[dict]
+    frames: list[Frame]
+    breaths: list[dict[str, Any]]
 
 
-def read_timeline(path: Path) -> list[dict]:
+def read_timeline(path: Path) -> list[dict[str, Any]]:
     rows = list(csv.DictReader(path.read_text().splitlines(), delimiter="\t"))
     return [{k: (v if k == "status" else float(v)) for k, v in row.items()} for row in rows]
 
 
-def breaths(text: str, timeline: list[dict], shift: float = 0.0) -> list[dict]:
+def read_info(path: Path) -> dict[str, str]:
+    """``info.tsv``: one ``key<TAB>value`` a line."""
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as error:
+        raise ReportError(f"cannot read {path}: {error.strerror or error}") from None
+    info = {}
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        key, tab, value = line.partition("\t")
+        if not tab:
+            raise ReportError(f"{path}, line {number}: not key<TAB>value: {line[:80]!r}")
+        info[key.strip()] = value.strip()
+    return info
+
+
+def frame_rate(info_path: Path) -> float:
+    """The frames per second of an offline render, from its ``info.tsv``."""
+    value = read_info(info_path).get("frameRate")
+    if value is None:
+        raise ReportError(f"{info_path} gives no frameRate")
+    try:
+        rate = float(value)
+    except ValueError:
+        rate = math.nan
+    if not 0 < rate < math.inf:
+        raise ReportError(f"{info_path}: frameRate {value!r} is not a positive number")
+    return rate
+
+
+def breaths(text: str, timeline: list[dict[str, Any]], shift: float = 0.0) -> list[dict[str, Any]]:
     """Breath groups with character offsets and times from the start of the recording."""
     data = text.encode("utf-8")
     out = []
@@ -64,36 +127,59 @@ def breaths(text: str, timeline: list[dict], shift: float = 0.0) -> list[dict]:
     return out
 
 
-def frames_from_buffer(values: np.ndarray, duration: float, rate: int = 60) -> list[list]:
-    """Frames from the render's frame buffer: one row of seven control values per frame."""
+def frames_from_buffer(values: np.ndarray, duration: float, rate: float) -> list[Frame]:
+    """Frames from the render's frame buffer: seven control values per frame, ``rate`` a second."""
     count = min(values.shape[0], int(duration * rate))
-    rows = []
-    for k in range(count):
-        v = values[k]
-        rows.append([k / rate, state_label(float(v[6])), *map(float, v[:6]), k + 1])
-    return rows
+    frames = []
+    for k, v in enumerate(values[:count].tolist()):
+        lung, thorax, abdomen, neck, nostril, mouth, state = v[:7]
+        frames.append(Frame(k / rate, state_label(state), lung, thorax, abdomen, neck, nostril, mouth, k + 1))
+    return frames
 
 
-def frames_csv(rows: list[list]) -> str:
+def read_frames_tsv(path: Path) -> list[Frame]:
+    """The frames demo.scd mirrored, from its ``frames.tsv`` (header FRAMES_TSV_COLUMNS)."""
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as error:
+        raise ReportError(f"cannot read {path}: {error.strerror or error}") from None
+    if not lines or lines[0].split("\t") != FRAMES_TSV_COLUMNS:
+        raise ReportError(f"{path} does not start with the header {chr(9).join(FRAMES_TSV_COLUMNS)!r}")
+    frames = []
+    for number, line in enumerate(lines[1:], 2):
+        try:
+            frame, time, lung, thorax, abdomen, neck, nostril, mouth, state = line.split("\t")
+            frames.append(Frame(float(time), state_label(float(state)), float(lung), float(thorax), float(abdomen),
+                                float(neck), float(nostril), float(mouth), int(frame)))
+        except ValueError:
+            raise ReportError(f"{path}, line {number}: not nine numbers: {line[:80]!r}") from None
+    return frames
+
+
+def frames_csv(frames: list[Frame]) -> str:
+    """NAME-frames.csv: FRAME_COLUMNS, times and values with six decimals."""
     buf = io.StringIO()
     buf.write(",".join(FRAME_COLUMNS) + "\n")
-    for row in rows:
-        time, state, *values, frame = row
-        buf.write(f"{time:.6f},{state}," + ",".join(f"{v:.6f}" for v in values) + f",{int(frame)}\n")
+    for f in frames:
+        values = (f.lung, f.thorax, f.abdomen, f.neck, f.nostril, f.mouth)
+        buf.write(f"{f.time:.6f},{f.state}," + ",".join(f"{v:.6f}" for v in values) + f",{f.frame}\n")
     return buf.getvalue()
 
 
-def read_frames_csv(path: Path) -> list[list]:
-    rows = []
-    for row in csv.DictReader(path.read_text().splitlines()):
-        rows.append([float(row["time"]), row["state"], *(float(row[c]) for c in FRAME_COLUMNS[2:8]), int(row["frame"])])
-    return rows
+PLOT_MISSING = "the take's plot needs matplotlib: install the plot extra (pip install 'breather[plot]')"
 
 
-def load_plotting():
+def can_plot() -> bool:
+    """Whether matplotlib is installed, without importing it (that takes a while)."""
+    return importlib.util.find_spec("matplotlib") is not None
+
+
+def load_plotting() -> Any:
     """matplotlib's pyplot on the Agg backend (no display needed)."""
-    import matplotlib
-
+    try:
+        import matplotlib
+    except ImportError:
+        raise ReportError(PLOT_MISSING) from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -108,13 +194,15 @@ def plot(path: Path, take: Take, title: str = "") -> None:
     width = min(60.0, max(14.0, seconds / 40 * 14))
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(width, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
     if take.frames:
-        t = np.array([r[0] for r in take.frames])
-        column = {name: np.array([r[i] for r in take.frames]) for i, name in enumerate(FRAME_COLUMNS) if 2 <= i <= 5}
+        t = np.array([f.time for f in take.frames])
+        column = {name: np.array([getattr(f, name) for f in take.frames])
+                  for name in ("lung", "thorax", "abdomen", "neck")}
         top.plot(t, column["lung"], label="lung (share of vital capacity)", color="black", linewidth=1.6)
         top.plot(t, column["thorax"], label="thorax (shape weight)", color="tab:blue", linewidth=1)
         top.plot(t, column["abdomen"], label="abdomen (shape weight)", color="tab:green", linewidth=1, linestyle="--")
         neck = top.twinx()
-        neck.plot(t, column["neck"], label="neck pitch (degrees, right)", color="tab:purple", linewidth=1, linestyle=":")
+        neck.plot(t, column["neck"], label="neck pitch (degrees, right)", color="tab:purple", linewidth=1,
+                  linestyle=":")
         neck.set_ylabel("neck pitch (degrees)")
         neck.set_ylim(bottom=0)
         lines = top.get_lines() + neck.get_lines()
@@ -130,8 +218,9 @@ def plot(path: Path, take: Take, title: str = "") -> None:
     inspirations = [(b["inspiration_start"], b["inspiration_end"] - b["inspiration_start"]) for b in take.breaths]
     speech = [(b["speech_start"], b["speech_end"] - b["speech_start"]) for b in take.breaths]
     for ax in (top, bottom):  # one collection each: spans across the whole height
-        ax.broken_barh(inspirations, (0, 1), transform=ax.get_xaxis_transform(), color="tab:orange", alpha=0.3, linewidth=0)
-        ax.broken_barh(speech, (0, 1), transform=ax.get_xaxis_transform(), color="tab:blue", alpha=0.07, linewidth=0)
+        across = ax.get_xaxis_transform()
+        ax.broken_barh(inspirations, (0, 1), transform=across, color="tab:orange", alpha=0.3, linewidth=0)
+        ax.broken_barh(speech, (0, 1), transform=across, color="tab:blue", alpha=0.07, linewidth=0)
     for i, b in enumerate(take.breaths):
         label = " ".join(b["text"].split())
         label = label if len(label) <= 28 else label[:26] + "..."
@@ -147,7 +236,7 @@ def plot(path: Path, take: Take, title: str = "") -> None:
     plt.close(fig)
 
 
-def write_take(out: Path, take: Take, frames_text: str | None = None, sound: Path | None = None) -> list[Path]:
+def write_take(out: Path, take: Take, sound: Path | None = None) -> list[Path]:
     """Write the four files of a take into `out`; returns their paths. `sound`, if given,
     is a finished 16-bit WAV of the take to use as it is."""
     paths = [out / f"{take.name}.wav", out / f"{take.name}-frames.csv", out / f"{take.name}-breaths.json",
@@ -156,16 +245,31 @@ def write_take(out: Path, take: Take, frames_text: str | None = None, sound: Pat
         os.replace(sound, paths[0])
     else:
         soundfile.write(str(paths[0]), np.clip(take.audio, -1, 1), take.sample_rate, subtype="PCM_16", format="WAV")
-    paths[1].write_text(frames_text if frames_text is not None else frames_csv(take.frames))
+    paths[1].write_text(frames_csv(take.frames))
     paths[2].write_text(json.dumps(take.breaths, ensure_ascii=False, indent=1) + "\n")
     plot(paths[3], take)
     return paths
 
 
+def _read_sound(path: Path) -> tuple[np.ndarray, int]:
+    try:
+        audio, rate = soundfile.read(str(path), dtype="float32", always_2d=True)
+    except (OSError, RuntimeError) as error:  # soundfile raises LibsndfileError, a RuntimeError
+        raise ReportError(f"cannot read {path}: {error}") from None
+    return audio, int(rate)
+
+
 def take_from_render(name: str, text: str, work: Path, stems: bool) -> Take:
-    """A take from what BreatherRender wrote into `work`."""
-    sound = work / ("stems.wav" if stems else "take.wav")
-    audio, rate = soundfile.read(str(sound), dtype="float32", always_2d=True)
-    values, _ = soundfile.read(str(work / "frames.wav"), dtype="float32", always_2d=True)
-    frames = frames_from_buffer(values, audio.shape[0] / rate)
+    """A take from what BreatherRender wrote into `work`: the sound, frames.wav at the frame
+    rate of info.tsv, timeline.tsv."""
+    audio, rate = _read_sound(work / ("stems.wav" if stems else "take.wav"))
+    values, _ = _read_sound(work / "frames.wav")
+    frames = frames_from_buffer(values, audio.shape[0] / rate, frame_rate(work / "info.tsv"))
     return Take(name, audio[:, :2], rate, frames, breaths(text, read_timeline(work / "timeline.tsv")))
+
+
+def take_from_demo(name: str, text: str, work: Path) -> Take:
+    """A take from what demo.scd wrote into `work`: demo.wav, frames.tsv, timeline.tsv."""
+    audio, rate = _read_sound(work / "demo.wav")
+    frames = read_frames_tsv(work / "frames.tsv")
+    return Take(name, audio, rate, frames, breaths(text, read_timeline(work / "timeline.tsv")))

@@ -4,6 +4,12 @@ Both run a script from ``sc/scripts`` headless (``QT_QPA_PLATFORM=offscreen``, a
 configuration made for the run, so nothing is installed into the user's SuperCollider),
 inside ``timeout``, in a work folder inside the output folder. Only when everything worked
 are the four files moved into place: a failed run leaves no partial files.
+
+The class library (the ``sc`` folder with ``classes`` and ``scripts``) is found by
+``find_sc_dir``: ``$BREATHER_SC_DIR``; else the checkout this package runs from (an
+editable install); else where SuperCollider's Quarks put it (``downloaded-quarks/Breather/sc``
+in the user's SuperCollider folder, or a folder that ``sclang_conf.yaml`` includes, or
+``Extensions/Breather``).
 """
 
 from __future__ import annotations
@@ -17,14 +23,15 @@ import subprocess
 import sys
 import tempfile
 import threading
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Iterator
 
-import soundfile
+import platformdirs
 
 from breather import report
 
-SC_DIR = Path(os.environ.get("BREATHER_SC_DIR", Path(__file__).resolve().parents[3] / "sc"))
+# The file that marks a folder as Breather's class library.
+_LIBRARY_MARK = Path("classes") / "Breather.sc"
 
 
 class TakeError(Exception):
@@ -35,16 +42,63 @@ class TakeError(Exception):
         self.status = status
 
 
+def sc_dir_candidates(environ: Mapping[str, str] | None = None) -> list[Path]:
+    """Where the class library may be, in the order ``find_sc_dir`` tries (not $BREATHER_SC_DIR)."""
+    environ = os.environ if environ is None else environ
+    checkout = Path(__file__).resolve().parents[3] / "sc"  # python/src/breather/takes.py in a checkout
+    # SuperCollider's user folder: ~/.local/share/SuperCollider on Linux, Application Support on
+    # macOS, AppData\Local on Windows; sclang_conf.yaml is in it or in the config folder.
+    data = Path(platformdirs.user_data_dir("SuperCollider", appauthor=False))
+    config = Path(platformdirs.user_config_dir("SuperCollider", appauthor=False))
+    found = [checkout, data / "downloaded-quarks" / "Breather" / "sc"]
+    for conf in dict.fromkeys([config / "sclang_conf.yaml", data / "sclang_conf.yaml"]):
+        for included in _include_paths(conf):
+            found += [included, included / "sc"]
+    found += [data / "Extensions" / "Breather", data / "Extensions" / "Breather" / "sc"]
+    return found
+
+
+def _include_paths(conf: Path) -> list[Path]:
+    """The includePaths of an sclang_conf.yaml, as sclang writes it (one "- path" a line)."""
+    try:
+        lines = conf.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return []
+    paths, inside = [], False
+    for line in lines:
+        if line and not line[0].isspace():
+            inside = line.startswith("includePaths:")
+        elif inside and line.strip().startswith("- "):
+            paths.append(Path(line.strip()[2:].strip().strip("'\"")).expanduser())
+    return paths
+
+
+def find_sc_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """The class library's folder (the ``sc`` of this project), or TakeError saying where to set it."""
+    environ = os.environ if environ is None else environ
+    given = environ.get("BREATHER_SC_DIR")
+    if given:
+        if not (Path(given) / _LIBRARY_MARK).is_file():
+            raise TakeError(f"BREATHER_SC_DIR={given} holds no Breather class library ({_LIBRARY_MARK} is missing)")
+        return Path(given)
+    for folder in sc_dir_candidates(environ):
+        if (folder / _LIBRARY_MARK).is_file():
+            return folder
+    raise TakeError("cannot find Breather's SuperCollider class library (installed as a quark, or a checkout); "
+                    "set BREATHER_SC_DIR to its sc folder")
+
+
 def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+        port: int = s.getsockname()[1]
+        return port
 
 
 def sclang_command(script: Path, work: Path) -> list[str]:
     """sclang on a script, with a language configuration (in `work`) holding only sc/."""
     config = work / "sclang_conf.yaml"
-    config.write_text(f"includePaths:\n    - {SC_DIR}\nexcludePaths: []\npostInlineWarnings: false\n")
+    config.write_text(f"includePaths:\n    - {find_sc_dir()}\nexcludePaths: []\npostInlineWarnings: false\n")
     return ["sclang", "-l", str(config), str(script)]
 
 
@@ -59,23 +113,35 @@ def sclang_env(extra: dict[str, str]) -> dict[str, str]:
 def run_sclang(script: str, env: dict[str, str], work: Path, limit: float) -> str:
     if shutil.which("sclang") is None:
         raise TakeError("sclang is not installed (make setup installs supercollider-language)")
-    command = ["timeout", "--kill-after=5", str(int(limit)), *sclang_command(SC_DIR / "scripts" / script, work)]
+    command = ["timeout", "--kill-after=5", str(int(limit)), *sclang_command(find_sc_dir() / "scripts" / script, work)]
     full_env = sclang_env({"BREATHER_WORK": str(work), **env})
     try:
-        result = subprocess.run(command, env=full_env, stdin=subprocess.DEVNULL,
-                                capture_output=True, text=True, errors="replace")
+        proc = subprocess.Popen(command, env=full_env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, errors="replace")
     except OSError as error:
         raise TakeError(f"could not run sclang: {error}") from None
-    output = result.stdout + result.stderr
+    with proc:
+        try:
+            stdout, stderr = proc.communicate()
+        except BaseException:
+            # Ctrl-C: `timeout` runs sclang in a process group of its own, which the terminal's
+            # SIGINT does not reach; SIGTERM to `timeout` passes on to sclang and its scsynth.
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+            raise
+    output = stdout + stderr
     failed = re.search(r"BREATHER-ERROR (.*)", output)
     if failed:
-        raise TakeError(failed.group(1).strip(), 2 if result.returncode == 2 else 1)
-    if result.returncode == 124:
+        raise TakeError(failed.group(1).strip(), 2 if proc.returncode == 2 else 1)
+    if proc.returncode == 124:
         raise TakeError(f"sclang did not finish within {int(limit)} s")
     if "Library has not been compiled successfully" in output:
         raise TakeError("the Breather class library did not compile")
-    if result.returncode != 0:
-        raise TakeError(f"sclang failed (status {result.returncode}): {output.strip().splitlines()[-1:] or ''}")
+    if proc.returncode != 0:
+        raise TakeError(f"sclang failed (status {proc.returncode}): {output.strip().splitlines()[-1:] or ''}")
     return output
 
 
@@ -103,13 +169,16 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
     all in one sclang session. Nothing is moved into `out` unless every take worked."""
     names = [name for name, _ in texts]
     if len(set(names)) != len(names):
-        raise TakeError(f"two texts would make takes of one name: {sorted(n for n in names if names.count(n) > 1)[0]}", 2)
+        twice = sorted(n for n in names if names.count(n) > 1)[0]
+        raise TakeError(f"two texts would make takes of one name: {twice}", 2)
+    _check_plotting()
+    find_sc_dir()
     check_output_dir(out)
     work = Path(tempfile.mkdtemp(dir=out, prefix=".breather-render-"))
     try:
         port = sidecar_port or free_port()
         jobs = []
-        for i, (name, text) in enumerate(texts):
+        for i, (_, text) in enumerate(texts):
             folder = work / f"take-{i}"
             folder.mkdir()
             (folder / "source.txt").write_bytes(text.encode("utf-8"))
@@ -123,7 +192,10 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
         threading.Thread(target=report.load_plotting, daemon=True).start()
         with _sidecar(port):
             run_sclang("render.scd", env, work, limit=600 + sum(len(t) for _, t in texts) / 20)
-        finished = [_finish(work / f"take-{i}", name, stems, text) for i, (name, text) in enumerate(texts)]
+        try:
+            finished = [_finish(work / f"take-{i}", name, stems, text) for i, (name, text) in enumerate(texts)]
+        except report.ReportError as error:
+            raise TakeError(f"the render is incomplete: {error}") from None
         return _move_into_place(out, [path for paths in finished for path in paths])
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -147,11 +219,22 @@ def finish_render(work: Path, name: str, out: Path, stems: bool = False) -> list
         text = (work / "text.txt").read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise TakeError(f"{work} holds no render: {error}", 2) from None
+    _check_plotting()
     check_output_dir(out)
     try:
         return _move_into_place(out, _finish(work, name, stems, text))
     except (OSError, RuntimeError, ValueError) as error:
         raise TakeError(f"{work} holds no complete render: {error}", 2) from None
+
+
+def _check_plotting() -> None:
+    if not report.can_plot():
+        raise TakeError(report.PLOT_MISSING)
+
+
+def default_passage() -> Path:
+    """examples/passage.txt beside the class library, what ``breather demo`` says by default."""
+    return find_sc_dir().parent / "examples" / "passage.txt"
 
 
 @contextlib.contextmanager
@@ -173,6 +256,8 @@ def _sidecar(port: int) -> Iterator[None]:
 
 def demo(text: str, out: Path, name: str = "demo") -> list[Path]:
     """Play `text` in real time through JACK and record the take into out/demo.*."""
+    _check_plotting()
+    find_sc_dir()
     check_output_dir(out)
     work = Path(tempfile.mkdtemp(dir=out, prefix=f".{name}-demo-"))
     try:
@@ -180,13 +265,11 @@ def demo(text: str, out: Path, name: str = "demo") -> list[Path]:
                "BREATHER_SIDECAR_PORT": str(free_port())}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
         output = run_sclang("demo.scd", env, work, limit=120 + len(text) * 0.3)
-        audio, rate = soundfile.read(str(work / "demo.wav"), dtype="float32", always_2d=True)
-        frames_text = (work / "demo-frames.csv").read_text()
-        take = report.Take(name, audio, rate, report.read_frames_csv(work / "demo-frames.csv"),
-                           report.breaths(text, report.read_timeline(work / "timeline.tsv")))
-        (work / "demo-frames.csv").unlink()
-        (work / "demo.wav").unlink()
-        files = report.write_take(work, take, frames_text)
+        try:
+            take = report.take_from_demo(name, text, work)
+            files = report.write_take(work, take, sound=work / "demo.wav")
+        except (report.ReportError, OSError) as error:
+            raise TakeError(f"the demo's take is incomplete: {error}") from None
         summary = re.search(r"DEMO-OK (.*)", output)
         if summary:
             print(f"breather: {summary.group(1)}")

@@ -1,0 +1,93 @@
+"""Take reports from what SuperCollider writes: frames.tsv and info.tsv, one CSV format."""
+
+import json
+
+import numpy as np
+import pytest
+import soundfile
+
+from breather import report
+from breather.report import FRAME_COLUMNS, Frame, ReportError
+
+TEXT = "Hello there. Bye."
+TIMELINE = ("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n"
+            "0\t0\t13\t0.5\t1.0\t1.0\t1.75\t0.2\tok\n"
+            "1\t13\t17\t1.75\t2.0\t2.0\t2.5\t0.1\tok\n")
+FRAMES_TSV = ("frame\ttime\tlung\tthorax\tabdomen\tneck\tnostril\tmouth\tstate\n"
+              "118\t0.0166666666666667\t0.123456789\t0.5\t0.25\t3.14159265\t0\t1\t2\n"
+              "119\t0.0333333333333333\t0.2\t0.5\t0.25\t3\t0.75\t0\t1\n")
+
+
+def write_demo_work(work, frames=FRAMES_TSV):
+    soundfile.write(str(work / "demo.wav"), np.zeros((4800, 2)), 48000, subtype="PCM_16")
+    (work / "frames.tsv").write_text(frames)
+    (work / "timeline.tsv").write_text(TIMELINE)
+
+
+def write_render_work(work, info="frameRate\t30\nsampleRate\t48000\n", seconds=1.0):
+    soundfile.write(str(work / "take.wav"), np.zeros((int(48000 * seconds), 2)), 48000, subtype="PCM_16")
+    values = np.zeros((int(30 * seconds) + 5, 7), dtype=np.float32)
+    values[:, 0] = np.arange(values.shape[0]) / 100  # lung
+    values[:, 6] = 1  # inspiration
+    soundfile.write(str(work / "frames.wav"), values, 48000, subtype="FLOAT")
+    (work / "timeline.tsv").write_text(TIMELINE)
+    if info is not None:
+        (work / "info.tsv").write_text(info)
+
+
+def test_the_demo_frames_become_the_offline_csv_format(tmp_path):
+    write_demo_work(tmp_path)
+    take = report.take_from_demo("demo", TEXT, tmp_path)
+    assert take.frames[0] == Frame(0.0166666666666667, "expiration", 0.123456789, 0.5, 0.25, 3.14159265, 0, 1, 118)
+    assert report.frames_csv(take.frames) == (
+        "time,state,lung,thorax,abdomen,neck,nostril,mouth,frame\n"
+        "0.016667,expiration,0.123457,0.500000,0.250000,3.141593,0.000000,1.000000,118\n"
+        "0.033333,inspiration,0.200000,0.500000,0.250000,3.000000,0.750000,0.000000,119\n")
+    assert [b["text"] for b in take.breaths] == ["Hello there. ", "Bye."]
+
+
+@pytest.mark.parametrize("frames, message", [
+    ("time,state,lung\n", "does not start with the header"),
+    (FRAMES_TSV + "120\t0.05\tx\t0\t0\t0\t0\t0\t0\n", "line 4: not nine numbers"),
+    (FRAMES_TSV + "121\t0.05\t0\n", "line 4: not nine numbers"),
+])
+def test_malformed_frames_tsv_is_named(tmp_path, frames, message):
+    write_demo_work(tmp_path, frames)
+    with pytest.raises(ReportError, match=message):
+        report.take_from_demo("demo", TEXT, tmp_path)
+
+
+def test_offline_frames_follow_the_frame_rate_of_info_tsv(tmp_path):
+    write_render_work(tmp_path)
+    take = report.take_from_render("line", TEXT, tmp_path, stems=False)
+    assert len(take.frames) == 30, "one second at 30 frames a second"
+    assert [f.time for f in take.frames[:3]] == [0, 1 / 30, 2 / 30]
+    assert [f.frame for f in take.frames[:3]] == [1, 2, 3]
+    assert {f.state for f in take.frames} == {"inspiration"}
+    header = report.frames_csv(take.frames).splitlines()[0]
+    assert header.split(",") == FRAME_COLUMNS == ["time", "state", "lung", "thorax", "abdomen", "neck", "nostril",
+                                                  "mouth", "frame"]
+
+
+@pytest.mark.parametrize("info, message", [
+    (None, "cannot read .*info.tsv"),
+    ("sampleRate\t48000\n", "info.tsv gives no frameRate"),
+    ("frameRate\tfast\n", "frameRate 'fast' is not a positive number"),
+    ("frameRate\t0\n", "frameRate '0' is not a positive number"),
+    ("frameRate 60\n", "line 1: not key<TAB>value"),
+])
+def test_a_missing_or_bad_frame_rate_is_a_clear_error(tmp_path, info, message):
+    write_render_work(tmp_path, info)
+    with pytest.raises(ReportError, match=message):
+        report.take_from_render("line", TEXT, tmp_path, stems=False)
+
+
+def test_write_take_writes_the_four_files(tmp_path):
+    write_demo_work(tmp_path)
+    take = report.take_from_demo("live", TEXT, tmp_path)
+    paths = report.write_take(tmp_path, take, sound=tmp_path / "demo.wav")
+    assert [p.name for p in paths] == ["live.wav", "live-frames.csv", "live-breaths.json", "live.png"]
+    assert all(p.stat().st_size > 0 for p in paths)
+    assert (tmp_path / "live-frames.csv").read_text() == report.frames_csv(take.frames)
+    assert json.loads((tmp_path / "live-breaths.json").read_text())[1]["speech_end"] == 2.5
+    assert not (tmp_path / "demo.wav").exists(), "the recording was moved, not copied"
