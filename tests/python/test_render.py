@@ -7,6 +7,7 @@ real-time take needs JACK: ``make test`` runs pytest inside tests/harness/with-j
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -21,6 +22,9 @@ BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "b
 TEXT = ("Hello there. I was wondering_ whether you could help me find the railway station, "
         "because I seem to have lost my way in the rain. Thank you, you are very kind.")
 BLOCK = 64 / 48000
+FRAME_RATE = 60  # BreatherRender's default frameRate
+# A row of NAME-frames.csv, live or offline: time, state name, six values, frame counter.
+FRAME_ROW = re.compile(r"\d+\.\d{6},(idle|inspiration|expiration|hold)(,-?\d+\.\d{6}){6},\d+")
 
 
 def breather(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -28,14 +32,14 @@ def breather(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def text_file(tmp_path_factory) -> Path:
+def text_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("text") / "line.txt"
     path.write_text(TEXT)
     return path
 
 
 @pytest.fixture(scope="module")
-def rendered(text_file, tmp_path_factory) -> Path:
+def rendered(text_file: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("render")
     result = breather("render", str(text_file), "--out", str(out), "--stems")
     assert result.returncode == 0, result.stderr
@@ -81,7 +85,8 @@ def test_frames_fall_at_exact_frame_times(rendered):
     times = [float(r.split(",")[0]) for r in rows]
     frames = [int(r.split(",")[-1]) for r in rows]
     assert frames == list(range(1, len(frames) + 1))
-    assert all(abs(t - (f - 1) / 60) < 1e-6 for t, f in zip(times, frames))
+    assert all(abs(t - (f - 1) / FRAME_RATE) < 1e-6 for t, f in zip(times, frames, strict=True))
+    assert all(FRAME_ROW.fullmatch(r) for r in rows)
 
 
 def test_a_render_is_deterministic(text_file, rendered, tmp_path):
@@ -95,12 +100,15 @@ def test_a_render_is_deterministic(text_file, rendered, tmp_path):
 def test_real_time_and_offline_timelines_agree(text_file, rendered, tmp_path):
     result = breather("demo", "--text-file", str(text_file), "--out", str(tmp_path), timeout=240)
     assert result.returncode == 0, result.stderr
+    live_frames = (tmp_path / "demo-frames.csv").read_text().splitlines()
+    assert live_frames[0] == (rendered / "line-frames.csv").read_text().splitlines()[0], "one CSV format"
+    assert len(live_frames) > 100 and all(FRAME_ROW.fullmatch(r) for r in live_frames[1:])
     live = json.loads((tmp_path / "demo-breaths.json").read_text())
     offline = json.loads((rendered / "line-breaths.json").read_text())
     assert [(b["start"], b["end"]) for b in live] == [(b["start"], b["end"]) for b in offline], "the same groups"
     zero_live, zero_offline = live[0]["inspiration_start"], offline[0]["inspiration_start"]
     worst = 0.0
-    for a, b in zip(live, offline):
+    for a, b in zip(live, offline, strict=True):
         for key in ("inspiration_start", "inspiration_end", "speech_start", "speech_end"):
             worst = max(worst, abs((a[key] - zero_live) - (b[key] - zero_offline)))
     print(f"real time against offline: at most {worst * 1000:.3f} ms apart ({worst / BLOCK:.2f} blocks)")

@@ -111,7 +111,7 @@ def test_ctrl_c_during_a_render_is_one_line_and_status_130(tmp_path):
     (tmp_path / "line.txt").write_text("Hello there. I was wondering whether you could help me. " * 20)
     proc = subprocess.Popen([BREATHER, "render", str(tmp_path / "line.txt"), "--out", str(tmp_path / "out")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    started = []
+    started: list[int] = []
     deadline = time.monotonic() + 30
     while not started and time.monotonic() < deadline:  # until sclang runs, under `timeout`
         started = [pid for pid in children(proc.pid)

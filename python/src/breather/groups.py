@@ -210,7 +210,7 @@ class TextIndex:
                 return back  # a tie goes backward
         if fwd_distance is not None and fwd_distance <= limit:
             return fwd
-        return back if back_distance is not None and back_distance <= limit else None
+        return None
 
     def _finish(self, start: int, first: int, last: int, brk: str) -> BreathGroup:
         end = self.boundary_after(last)

@@ -107,7 +107,7 @@ def _pyphen_lang(lang: str) -> str:
         return "en_US"
     if lang in pyphen.LANGUAGES:
         return lang
-    fallback = pyphen.language_fallback(lang)
+    fallback: str | None = pyphen.language_fallback(lang)
     if fallback is None:
         raise ValueError(f"no hyphenation dictionary for language {lang!r}")
     return fallback

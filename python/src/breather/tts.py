@@ -149,9 +149,10 @@ class Pyttsx3Engine:
 
         self._espeak = _espeak
         engine = pyttsx3.init("espeak")
-        self._driver = getattr(getattr(engine, "proxy", None), "_driver", None)
-        if self._driver is None:
+        driver = getattr(getattr(engine, "proxy", None), "_driver", None)
+        if driver is None:
             raise TTSError("this pyttsx3 version has no espeak driver where Breather expects it")
+        self._driver: Any = driver
         self._default_voice = self._driver.getProperty("voice")
         self._voices = _espeak_voices(_espeak.dll)
         self._chunks: list[bytes] = []
@@ -214,7 +215,10 @@ def load_engine_class(spec: str) -> type:
     module_name, _, class_name = spec.partition(":")
     if not module_name or not class_name.isidentifier():
         raise ValueError(f"engine {spec!r} is not of the form module:Class")
-    return getattr(importlib.import_module(module_name), class_name)
+    found = getattr(importlib.import_module(module_name), class_name)
+    if not isinstance(found, type):
+        raise ValueError(f"engine {spec!r} is not a class")
+    return found
 
 
 def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) -> None:
