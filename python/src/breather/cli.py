@@ -1,8 +1,10 @@
-"""The ``breather`` command line: syllables, breath groups, TTS measurement, the OSC service.
+"""The ``breather`` command line: syllables, breath groups, voices, TTS measurement, the OSC
+service, and takes (offline renders and the real-time demo).
 
 Each sub-command prints its result on stdout. Bad input (a missing or unreadable file,
 text that is not UTF-8, a budget that is not a positive number...) gets one line on
-stderr, nothing on stdout, and exit status 2.
+stderr, nothing on stdout, and exit status 2; other failures one line and status 1;
+Ctrl-C one line and status 130.
 """
 
 from __future__ import annotations
