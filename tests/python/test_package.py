@@ -1,0 +1,38 @@
+"""The package itself: one version, written in pyproject.toml; type information shipped."""
+
+import importlib
+import importlib.metadata
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import breather
+
+PYPROJECT = Path(__file__).parents[2] / "python" / "pyproject.toml"
+
+
+def test_the_version_is_the_one_in_pyproject():
+    written = tomllib.loads(PYPROJECT.read_text())["project"]["version"]
+    assert breather.__version__ == written
+    result = subprocess.run([sys.executable, "-m", "breather", "--version"], capture_output=True, text=True, timeout=60)
+    assert result.stdout == f"breather {written}\n"
+
+
+def test_a_source_tree_never_installed_has_an_unknown_version(monkeypatch):
+    def not_installed(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+
+    monkeypatch.setattr(importlib.metadata, "version", not_installed)
+    try:
+        assert importlib.reload(breather).__version__ == "0+unknown"
+    finally:
+        monkeypatch.undo()
+        importlib.reload(breather)
+    assert breather.__version__ != "0+unknown"
+
+
+def test_type_information_is_shipped():
+    assert (Path(breather.__file__).parent / "py.typed").is_file()
+    config = tomllib.loads(PYPROJECT.read_text())
+    assert "py.typed" in config["tool"]["setuptools"]["package-data"]["breather"]
