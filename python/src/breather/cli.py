@@ -1,8 +1,10 @@
-"""The ``breather`` command line: syllables, breath groups, TTS measurement, the OSC service.
+"""The ``breather`` command line: syllables, breath groups, voices, TTS measurement, the OSC
+service, and takes (offline renders and the real-time demo).
 
 Each sub-command prints its result on stdout. Bad input (a missing or unreadable file,
 text that is not UTF-8, a budget that is not a positive number...) gets one line on
-stderr, nothing on stdout, and exit status 2.
+stderr, nothing on stdout, and exit status 2; other failures one line and status 1;
+Ctrl-C one line and status 130.
 """
 
 from __future__ import annotations
@@ -11,13 +13,19 @@ import argparse
 import json
 import logging
 import os
+import signal
 import sys
 import threading
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, NoReturn, Sequence
+from typing import NoReturn
 
 from breather import __version__, cache, groups, speech, syllables, takes, tts
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_RATE, URGENCY_FACTOR
 from breather.service import SidecarService
+
+# The exit status of a command stopped by Ctrl-C, as shells give it: 128 + SIGINT.
+INTERRUPTED = 128 + signal.SIGINT
 
 
 class UsageError(Exception):
@@ -33,7 +41,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _checked(convert: type, accept: Callable[[float], bool], what: str) -> Callable[[str], float]:
+def _checked(convert: Callable[[str], float], accept: Callable[[float], bool], what: str) -> Callable[[str], float]:
     """An argparse type: `convert` the text, then require `accept` of the number."""
     def parse(value: str) -> float:
         try:
@@ -79,14 +87,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     parse = commands.add_parser("parse", help="split a text into breath groups")
     parse.add_argument("file", nargs="?", default="-", metavar="FILE|-", help="the text (default: stdin)")
-    parse.add_argument("--syllables", type=_positive_number, default=14.0, metavar="N",
-                       help="lengthUtterance: the syllable budget of a group (default 14)")
+    parse.add_argument("--syllables", type=_positive_number, default=DEFAULT_LENGTH_UTTERANCE, metavar="N",
+                       help="lengthUtterance: the syllable budget of a group "
+                            f"(default {DEFAULT_LENGTH_UTTERANCE:.2f}, BreathParams' default)")
     parse.add_argument("--urgency-limit", type=_limit, default=None, metavar="C",
-                       help="urgencyLimit in characters (default: twice the budget)")
+                       help=f"urgencyLimit in characters (default: {URGENCY_FACTOR:g} times the budget)")
     parse.add_argument("--markers", type=_markers, default=groups.DEFAULT_MARKERS, metavar="M",
                        help='pause markers in priority order, one character each, \\n for a line break (default "._")')
     parse.add_argument("--lang", type=_language, default="en", help="language (default en)")
     parse.add_argument("--json", action="store_true", help="print one JSON array of groups")
+
+    voices = commands.add_parser("voices", help="list the TTS engine's voices: id, name, languages")
+    voices.add_argument("--json", action="store_true", help="print one JSON array of voices")
+    voices.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
+                        help="the TTS engine class (default pyttsx3 on espeak-ng)")
 
     measure = commands.add_parser("measure", help="render one text with TTS and measure it")
     measure.add_argument("text", metavar="TEXT")
@@ -137,8 +151,8 @@ def _setting(value: str) -> tuple[str, float]:
 
 
 def _voice_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--rate", type=_positive_number, default=tts.DEFAULT_RATE, metavar="R",
-                        help=f"speech rate in words per minute (default {tts.DEFAULT_RATE:g})")
+    parser.add_argument("--rate", type=_positive_number, default=DEFAULT_RATE, metavar="R",
+                        help=f"speech rate in words per minute (default {DEFAULT_RATE:g})")
     parser.add_argument("--volume", type=float, default=1.0, metavar="V", help="TTS volume 0..1 (default 1)")
     parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the engine's)")
 
@@ -158,12 +172,16 @@ def _renderer(args: argparse.Namespace, workers: int) -> speech.SpeechRenderer:
         store = cache.RenderCache(args.cache, int(args.cache_max_mb * 1024 * 1024))
     except OSError as error:
         raise UsageError(f"cannot use cache directory {args.cache}: {error.strerror or error}") from None
-    try:
-        tts.load_engine_class(args.tts_engine)
-    except (ValueError, ImportError, AttributeError) as error:
-        raise UsageError(f"cannot load TTS engine {args.tts_engine!r}: {error}") from None
+    _load_engine(args.tts_engine)
     pool = tts.TTSPool(workers, args.tts_engine, args.tts_timeout)
     return speech.SpeechRenderer(store, pool)
+
+
+def _load_engine(spec: str) -> None:
+    try:
+        tts.load_engine_class(spec)
+    except (ValueError, ImportError, AttributeError) as error:
+        raise UsageError(f"cannot load TTS engine {spec!r}: {error}") from None
 
 
 def _read_text(name: str) -> str:
@@ -188,12 +206,36 @@ def _run_syllables(args: argparse.Namespace) -> str:
 
 def _run_parse(args: argparse.Namespace) -> str:
     text = _read_text(args.file)
-    limit = args.urgency_limit if args.urgency_limit is not None else 2 * args.syllables
-    found = groups.breath_groups(text, args.syllables, limit, args.markers, args.lang)
+    found = groups.breath_groups(text, args.syllables, args.urgency_limit, args.markers, args.lang)
     if args.json:
         return json.dumps([g.as_dict() for g in found], ensure_ascii=False) + "\n"
     lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {g.brk:<4} {g.spoken}\n" for g in found]
     return "".join(lines)
+
+
+def _run_voices(args: argparse.Namespace) -> str:
+    """One voice a line, ``id<TAB>name<TAB>languages`` (comma-separated): sclang's
+    ``Breather.voices`` parses exactly this."""
+    _load_engine(args.tts_engine)
+    try:
+        worker = tts.TTSWorker(args.tts_engine)
+    except tts.TTSError as error:
+        raise UsageError(str(error), status=1) from None
+    found = worker.voices
+    worker.close()
+    if args.json:
+        listed = [{"id": v.id, "name": v.name, "languages": list(v.languages)} for v in found]
+        return json.dumps(listed, ensure_ascii=False) + "\n"
+    lines = []
+    for v in found:
+        languages = ",".join(_field(lang).replace(",", "") for lang in v.languages)
+        lines.append(f"{_field(v.id)}\t{_field(v.name)}\t{languages}\n")
+    return "".join(lines)
+
+
+def _field(text: str) -> str:
+    """A field of the plain voice list, on one line and without tabs: its format holds."""
+    return " ".join(text.split())
 
 
 def _run_measure(args: argparse.Namespace) -> str:
@@ -264,7 +306,7 @@ def _run_demo(args: argparse.Namespace) -> str:
     if args.text is not None:
         text = args.text
     else:
-        text = _read_text(args.text_file or str(takes.SC_DIR.parent / "examples" / "passage.txt"))
+        text = _read_text(args.text_file or str(_default_passage()))
     if not text.strip():
         raise UsageError("there is nothing to say")
     try:
@@ -274,16 +316,26 @@ def _run_demo(args: argparse.Namespace) -> str:
     return "".join(f"{path}\n" for path in files)
 
 
+def _default_passage() -> Path:
+    try:
+        return takes.default_passage()
+    except takes.TakeError as error:
+        raise UsageError(f"{error}; or give --text or --text-file", error.status) from None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="breather: %(message)s")
     parser = build_parser()
-    commands = {"syllables": _run_syllables, "parse": _run_parse, "measure": _run_measure, "serve": _run_serve,
-                "render": _run_render, "report": _run_report, "demo": _run_demo}
+    commands = {"syllables": _run_syllables, "parse": _run_parse, "voices": _run_voices, "measure": _run_measure,
+                "serve": _run_serve, "render": _run_render, "report": _run_report, "demo": _run_demo}
     try:
         args = parser.parse_args(argv)
         output = commands[args.command](args)
     except UsageError as error:
         print(f"breather: {error}", file=sys.stderr)
         return error.status
+    except KeyboardInterrupt:
+        print("breather: interrupted", file=sys.stderr)
+        return INTERRUPTED
     sys.stdout.write(output)
     return 0

@@ -6,33 +6,37 @@ lives in a process of its own (``TTSWorker``), and a small pool of them serves r
 costs only that worker: it is killed and replaced, and the caller gets a ``TTSError``. A
 stuck render never blocks the other requests.
 
-An engine is any class with ``voices() -> list[str]`` and
+An engine is any class with ``voices() -> list[Voice]`` and
 ``render(text, path, rate, volume, voice)``; ``Pyttsx3Engine`` is the real one, and
 ``--tts-engine module:Class`` picks another (tests use it to make an engine hang).
+
+A voice may be asked for by its engine id (``sit/cmn``), by the last part of the id
+(``cmn``) or by a language code (``zh``); ``resolve_voice`` finds the id, in that order, and
+an unknown voice is refused with the close matches named.
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import difflib
 import importlib
 import multiprocessing
 import multiprocessing.connection
-import os
 import queue
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any
+
+from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
 
 DEFAULT_ENGINE = "breather.tts:Pyttsx3Engine"
-DEFAULT_RATE = 175.0  # words per minute: espeak-ng's own default speed
+# espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV the engine writes has this rate.
+SAMPLE_RATE = 22050
 RATE_RANGE = (80.0, 450.0)  # what espeak-ng accepts
 DEFAULT_TIMEOUT = 5.0
 RESTART_BACKOFF = 5.0  # seconds between tries to start an engine that failed to start
-# Seconds per syllable at DEFAULT_RATE, for estimates when TTS fails: espeak-ng's English
-# voice at 175 wpm, measured over the test prose (about 4.6 syllables per second).
-SECONDS_PER_SYLLABLE = 0.215
 _CONTEXT = multiprocessing.get_context("spawn")
 
 
@@ -45,8 +49,42 @@ class TTSRequestError(TTSError):
 
 
 @dataclass(frozen=True)
+class Voice:
+    """One voice of an engine: its id (what the engine is given), a name, its languages."""
+
+    id: str
+    name: str
+    languages: tuple[str, ...] = ()
+
+
+def resolve_voice(requested: str, voices: list[Voice]) -> str:
+    """The id of the voice meant by ``requested``: "" (the engine's default) stays "".
+
+    Tried in order, ignoring case: an exact id; an id whose last path part it is ("cmn" for
+    "sit/cmn"); a voice of that language, one whose first language it is before one that
+    also speaks it ("pt" is "roa/pt", not "roa/pt-br"). Raises TTSRequestError otherwise.
+    """
+    if not requested:
+        return ""
+    wanted = requested.lower()
+    for matches in (
+        [v for v in voices if v.id.lower() == wanted],
+        [v for v in voices if v.id.lower().rsplit("/", 1)[-1] == wanted],
+        [v for v in voices if v.languages and v.languages[0].lower() == wanted],
+        [v for v in voices if wanted in (lang.lower() for lang in v.languages)],
+    ):
+        if matches:
+            return matches[0].id
+    names = {v.id.lower() for v in voices} | {v.id.lower().rsplit("/", 1)[-1] for v in voices}
+    names |= {lang.lower() for v in voices for lang in v.languages}
+    close = difflib.get_close_matches(wanted, sorted(names), n=5, cutoff=0.6)
+    hint = f"; close: {', '.join(close)}" if close else ""
+    raise TTSRequestError(f"unknown voice {requested!r}{hint} (`breather voices` lists them)")
+
+
+@dataclass(frozen=True)
 class VoiceSettings:
-    rate: float = DEFAULT_RATE  # words per minute
+    rate: float = float(DEFAULT_RATE)  # words per minute
     volume: float = 1.0  # 0..1, the TTS engine's own volume
     voice: str = ""  # an engine voice id; "" for the engine's default
 
@@ -64,10 +102,35 @@ def estimate_duration(syllables: int, rate: float = DEFAULT_RATE) -> float:
     return syllables * SECONDS_PER_SYLLABLE * DEFAULT_RATE / rate
 
 
-class Engine(Protocol):
-    def voices(self) -> list[str]: ...
+class _EspeakVoice(ctypes.Structure):
+    """espeak_VOICE of espeak-ng's speak_lib.h. ``languages`` is read as raw memory: it holds
+    several entries, each a priority byte and a NUL-terminated code, ended by a zero byte,
+    and pyttsx3's binding (a c_char_p) reads only the first."""
 
-    def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None: ...
+    _fields_ = [("name", ctypes.c_char_p), ("languages", ctypes.c_void_p), ("identifier", ctypes.c_char_p),
+                ("gender", ctypes.c_ubyte), ("age", ctypes.c_ubyte), ("variant", ctypes.c_ubyte),
+                ("xx1", ctypes.c_ubyte), ("score", ctypes.c_int), ("spare", ctypes.c_void_p)]
+
+
+def _espeak_voices(library: ctypes.CDLL) -> list[Voice]:
+    """Every voice espeak-ng lists, with all its languages; ids lower-case, as pyttsx3 gives them."""
+    prototype = ctypes.CFUNCTYPE(ctypes.POINTER(ctypes.POINTER(_EspeakVoice)), ctypes.c_void_p)
+    listed = prototype(("espeak_ListVoices", library))(None)
+    voices = []
+    i = 0
+    while listed[i]:
+        entry = listed[i].contents
+        languages = []
+        address = entry.languages
+        while address and ctypes.string_at(address, 1) != b"\0":
+            code = ctypes.string_at(address + 1)  # up to its NUL
+            languages.append(code.decode("utf-8", "replace"))
+            address += 2 + len(code)
+        identifier = (entry.identifier or b"").decode("utf-8", "replace").lower()
+        name = " ".join((entry.name or b"").decode("utf-8", "replace").split())  # "Cherokee " has a space
+        voices.append(Voice(identifier, name, tuple(languages)))
+        i += 1
+    return voices
 
 
 class Pyttsx3Engine:
@@ -77,11 +140,8 @@ class Pyttsx3Engine:
     through pyttsx3's own espeak-ng binding, synchronously. pyttsx3 2.99's ``save_to_file``
     polls espeak-ng's asynchronous callbacks and, seen here, now and then writes an empty
     file or loses the last buffer, which would break sync; and its ``setProperty`` only
-    queues a change for ``runAndWait``, so the driver is told directly. espeak-ng speaks at
-    22,050 Hz, as pyttsx3 assumes.
+    queues a change for ``runAndWait``, so the driver is told directly.
     """
-
-    SAMPLE_RATE = 22050
 
     def __init__(self) -> None:
         import pyttsx3
@@ -89,11 +149,12 @@ class Pyttsx3Engine:
 
         self._espeak = _espeak
         engine = pyttsx3.init("espeak")
-        self._driver = getattr(getattr(engine, "proxy", None), "_driver", None)
-        if self._driver is None:
+        driver = getattr(getattr(engine, "proxy", None), "_driver", None)
+        if driver is None:
             raise TTSError("this pyttsx3 version has no espeak driver where Breather expects it")
+        self._driver: Any = driver
         self._default_voice = self._driver.getProperty("voice")
-        self._voices = [v.id for v in self._driver.getProperty("voices")]
+        self._voices = _espeak_voices(_espeak.dll)
         self._chunks: list[bytes] = []
         self._done = threading.Event()
         _espeak.SetSynthCallback(self._collect)
@@ -109,7 +170,7 @@ class Pyttsx3Engine:
             i += 1
         return 0
 
-    def voices(self) -> list[str]:
+    def voices(self) -> list[Voice]:
         return list(self._voices)
 
     def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None:
@@ -129,7 +190,7 @@ class Pyttsx3Engine:
         if not self._done.wait(60):
             raise TTSError("espeak-ng did not finish the text")
         samples = np.frombuffer(b"".join(self._chunks), dtype=np.int16)
-        soundfile.write(path, samples, self.SAMPLE_RATE, subtype="PCM_16", format="WAV")
+        soundfile.write(path, samples, SAMPLE_RATE, subtype="PCM_16", format="WAV")
 
 
 def engine_version() -> str:
@@ -154,25 +215,30 @@ def load_engine_class(spec: str) -> type:
     module_name, _, class_name = spec.partition(":")
     if not module_name or not class_name.isidentifier():
         raise ValueError(f"engine {spec!r} is not of the form module:Class")
-    return getattr(importlib.import_module(module_name), class_name)
+    found = getattr(importlib.import_module(module_name), class_name)
+    if not isinstance(found, type):
+        raise ValueError(f"engine {spec!r} is not a class")
+    return found
 
 
 def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) -> None:
     try:
         engine = load_engine_class(engine_spec)()
-        voices = set(engine.voices())
+        voices: list[Voice] = list(engine.voices())
     except Exception as error:  # noqa: BLE001 - any failure to start is reported as such
         conn.send(("failed", f"the TTS engine did not start: {error}"))
         return
-    conn.send(("ready", sorted(voices)))
+    conn.send(("ready", voices))
     while True:
         try:
             job = conn.recv()
         except EOFError:
             return
         text, path, rate, volume, voice = job
-        if voice and voice not in voices:
-            conn.send(("error", f"unknown voice {voice!r}"))
+        try:
+            voice = resolve_voice(voice, voices)
+        except TTSRequestError as error:
+            conn.send(("error", str(error)))
             continue
         try:
             engine.render(text, path, rate, volume, voice)
@@ -191,7 +257,7 @@ class TTSWorker:
         self._process = _CONTEXT.Process(target=_worker_main, args=(child, engine_spec), daemon=True)
         self._process.start()
         child.close()
-        self.voices: list[str] = []
+        self.voices: list[Voice] = []
         if not parent.poll(start_timeout):
             self.close()
             raise TTSError(f"the TTS engine did not start within {start_timeout:g} s")
@@ -216,9 +282,6 @@ class TTSWorker:
         if status != "ok":
             raise TTSRequestError(message)
 
-    def alive(self) -> bool:
-        return self._process.is_alive()
-
     def close(self) -> None:
         with contextlib.suppress(OSError):
             self._conn.close()
@@ -239,7 +302,7 @@ class TTSPool:
         self._restart_guard = threading.Lock()
         self._last_failed_start = 0.0
         self.start_error: str | None = None
-        self.voices: list[str] = []
+        self.voices: list[Voice] = []
         starters = [threading.Thread(target=self._add_worker, daemon=True) for _ in range(size)]
         for t in starters:
             t.start()
