@@ -24,7 +24,7 @@ def make_library(folder: Path) -> Path:
 
 
 def test_the_checkout_is_found_from_an_editable_install():
-    assert takes.find_sc_dir({}) == ROOT / "sc"
+    assert takes.find_sc_dir({}) == ROOT / "sc" / "Breather"
 
 
 def test_breather_sc_dir_comes_first_and_is_checked(tmp_path):
@@ -54,8 +54,8 @@ def test_an_installed_package_finds_the_quark(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("error: cannot find Breather's SuperCollider class library")
     assert "set BREATHER_SC_DIR" in result.stdout
-    # Where Quarks.install clones a quark from git: downloaded-quarks/Breather, the library in sc/.
-    quark = make_library(tmp_path / "data" / "SuperCollider" / "downloaded-quarks" / "Breather" / "sc")
+    # Where Quarks.install clones a quark from git: downloaded-quarks/Breather, the library in sc/Breather.
+    quark = make_library(tmp_path / "data" / "SuperCollider" / "downloaded-quarks" / "Breather" / "sc" / "Breather")
     assert locate_from_an_installed_copy(tmp_path).stdout.strip() == str(quark)
     # $BREATHER_SC_DIR still comes first.
     mine = make_library(tmp_path / "mine")
@@ -64,13 +64,13 @@ def test_an_installed_package_finds_the_quark(tmp_path):
 
 def test_an_installed_package_finds_a_quark_linked_in_sclang_conf(tmp_path):
     """Quarks.install of a local folder adds it to the includePaths of sclang_conf.yaml."""
-    linked = make_library(tmp_path / "work" / "breather" / "sc")
+    linked = make_library(tmp_path / "work" / "breather" / "sc" / "Breather")
     conf = tmp_path / "config" / "SuperCollider" / "sclang_conf.yaml"
     conf.parent.mkdir(parents=True)
     conf.write_text(f"includePaths:\n    - /no/such/folder\n    - {linked}\nexcludePaths:\n    []\n"
                     "postInlineWarnings: false\n")
     assert locate_from_an_installed_copy(tmp_path).stdout.strip() == str(linked)
-    conf.write_text(f"includePaths:\n    - '{linked.parent}'\nexcludePaths: []\n")  # the quark's root
+    conf.write_text(f"includePaths:\n    - '{linked.parent.parent}'\nexcludePaths: []\n")  # the checkout's root
     assert locate_from_an_installed_copy(tmp_path).stdout.strip() == str(linked)
 
 

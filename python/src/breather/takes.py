@@ -1,15 +1,15 @@
 """Takes from the shell: an offline render (NRT) or the real-time demo, run through sclang.
 
-Both run a script from ``sc/scripts`` headless (``QT_QPA_PLATFORM=offscreen``, a language
+Both run a script from the quark's ``scripts`` folder headless (``QT_QPA_PLATFORM=offscreen``, a language
 configuration made for the run, so nothing is installed into the user's SuperCollider),
 inside ``timeout``, in a work folder inside the output folder. Only when everything worked
 are the four files moved into place: a failed run leaves no partial files.
 
-The class library (the ``sc`` folder with ``classes`` and ``scripts``) is found by
-``find_sc_dir``: ``$BREATHER_SC_DIR``; else the checkout this package runs from (an
-editable install); else where SuperCollider's Quarks put it (``downloaded-quarks/Breather/sc``
-in the user's SuperCollider folder, or a folder that ``sclang_conf.yaml`` includes, or
-``Extensions/Breather``).
+The class library (the quark folder ``sc/Breather`` with ``classes`` and ``scripts``) is
+found by ``find_sc_dir``: ``$BREATHER_SC_DIR``; else the checkout this package runs from (an
+editable install); else where SuperCollider's Quarks put it (``downloaded-quarks/Breather``
+in the user's SuperCollider folder, or a folder that ``sclang_conf.yaml`` includes, as
+``Quarks.install`` of a checkout writes it, or ``Extensions/Breather``).
 """
 
 from __future__ import annotations
@@ -45,16 +45,16 @@ class TakeError(Exception):
 def sc_dir_candidates(environ: Mapping[str, str] | None = None) -> list[Path]:
     """Where the class library may be, in the order ``find_sc_dir`` tries (not $BREATHER_SC_DIR)."""
     environ = os.environ if environ is None else environ
-    checkout = Path(__file__).resolve().parents[3] / "sc"  # python/src/breather/takes.py in a checkout
+    checkout = Path(__file__).resolve().parents[3] / "sc" / "Breather"  # python/src/breather/takes.py in a checkout
     # SuperCollider's user folder: ~/.local/share/SuperCollider on Linux, Application Support on
     # macOS, AppData\Local on Windows; sclang_conf.yaml is in it or in the config folder.
     data = Path(platformdirs.user_data_dir("SuperCollider", appauthor=False))
     config = Path(platformdirs.user_config_dir("SuperCollider", appauthor=False))
-    found = [checkout, data / "downloaded-quarks" / "Breather" / "sc"]
+    found = [checkout, data / "downloaded-quarks" / "Breather" / "sc" / "Breather"]
     for conf in dict.fromkeys([config / "sclang_conf.yaml", data / "sclang_conf.yaml"]):
         for included in _include_paths(conf):
-            found += [included, included / "sc"]
-    found += [data / "Extensions" / "Breather", data / "Extensions" / "Breather" / "sc"]
+            found += [included, included / "sc" / "Breather"]
+    found += [data / "Extensions" / "Breather", data / "Extensions" / "Breather" / "sc" / "Breather"]
     return found
 
 
@@ -74,7 +74,7 @@ def _include_paths(conf: Path) -> list[Path]:
 
 
 def find_sc_dir(environ: Mapping[str, str] | None = None) -> Path:
-    """The class library's folder (the ``sc`` of this project), or TakeError saying where to set it."""
+    """The class library's folder (the quark ``sc/Breather``), or TakeError saying where to set it."""
     environ = os.environ if environ is None else environ
     given = environ.get("BREATHER_SC_DIR")
     if given:
@@ -85,7 +85,7 @@ def find_sc_dir(environ: Mapping[str, str] | None = None) -> Path:
         if (folder / _LIBRARY_MARK).is_file():
             return folder
     raise TakeError("cannot find Breather's SuperCollider class library (installed as a quark, or a checkout); "
-                    "set BREATHER_SC_DIR to its sc folder")
+                    "set BREATHER_SC_DIR to its sc/Breather folder")
 
 
 def free_port() -> int:
