@@ -17,14 +17,17 @@ request's arguments), reply (the sidecar's answer, an Event), buffer, ready.
 BreatherLedger {
 	// After a timeout or a busy sidecar, the next try: soon, but not a flood.
 	classvar <retryDelay = 0.5;
+	// At most this many spoken groups are kept in `history`.
+	classvar <historySize = 1000;
 	var <server, <sidecar, <>requestArgs, <>onReady, <>onDropped, <>name;
-	var <queue, <current, <prefetch, buffers, textCounter = 0, <>running = false, <freed = false;
+	var <queue, <current, <prefetch, <history, buffers, textCounter = 0, <>running = false, <freed = false;
 
 	*new { |server, sidecar, name| ^super.newCopyArgs(server, sidecar).init(name) }
 
 	init { |argName|
 		name = argName;
 		queue = List.new;
+		history = List.new;
 		buffers = IdentitySet.new;
 	}
 
@@ -68,6 +71,19 @@ BreatherLedger {
 		this.prTextDone(entry);
 		this.pump;
 		^group
+	}
+
+	// The record of a spoken group, kept in `history`: an Event of its text, offsets, what
+	// the sidecar said, and the times (seconds from the character's start) it is given.
+	record { |group, time, duration, volume, inspiration|
+		var entry = group[\entry], reply = group[\reply];
+		var event = (textId: entry[\id], start: reply[\start], end: reply[\end],
+			text: entry[\string].copyRange(reply[\start], reply[\end] - 1), spoken: reply[\spoken],
+			syllables: reply[\syllables], break: reply[\break], status: reply[\status],
+			time: time, duration: duration, volume: volume, inspiration: inspiration);
+		history.add(event);
+		if(history.size > historySize) { history.removeAt(0) };
+		^event
 	}
 
 	// Free a group's speech buffer at `time`, when the server has played it.
