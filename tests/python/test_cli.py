@@ -96,3 +96,12 @@ def test_parse_defaults_are_the_protocol_budget_and_urgency_rule():
     old = json.loads(old.stdout)
     assert old[0]["break"] == "."
     assert f"default {DEFAULT_LENGTH_UTTERANCE:.2f}" in " ".join(run("parse", "--help").stdout.decode().split())
+
+
+def test_measure_at_the_default_rate_shares_the_render_with_an_explicit_one(tmp_path):
+    """The default rate is a float, as a rate from SuperCollider or --rate is: one cache entry."""
+    default = run("measure", "--cache", str(tmp_path), "Hello there.")
+    explicit = run("measure", "--cache", str(tmp_path), "--rate", "175", "Hello there.")
+    assert default.returncode == 0 and explicit.returncode == 0, (default.stderr, explicit.stderr)
+    assert json.loads(default.stdout)["path"] == json.loads(explicit.stdout)["path"]
+    assert len(list(tmp_path.glob("**/*.wav"))) == 1

@@ -151,7 +151,7 @@ def _setting(value: str) -> tuple[str, float]:
 
 
 def _voice_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--rate", type=_positive_number, default=DEFAULT_RATE, metavar="R",
+    parser.add_argument("--rate", type=_positive_number, default=float(DEFAULT_RATE), metavar="R",
                         help=f"speech rate in words per minute (default {DEFAULT_RATE:g})")
     parser.add_argument("--volume", type=float, default=1.0, metavar="V", help="TTS volume 0..1 (default 1)")
     parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the engine's)")
