@@ -56,7 +56,8 @@ def tree_rss_kb(root: int) -> int:
 
 
 def main() -> None:
-    text = (HERE / "python" / "data" / "prose.txt").read_text() + "\n\n" + (HERE.parent / "examples" / "passage.txt").read_text()
+    prose = (HERE / "python" / "data" / "prose.txt").read_text()
+    text = prose + "\n\n" + (HERE.parent / "examples" / "passage.txt").read_text()
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / "five-minutes.txt"
         source.write_text(text)

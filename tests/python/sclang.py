@@ -38,7 +38,9 @@ def run_mirrored(text: str, timeout: float = 150) -> tuple[list[tuple[float, str
            "BREATHER_CLIENT_PORT": str(client.getsockname()[1]), "BREATHER_TEXT": text}
     proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "mirror.scd", env)
     lines: list[str] = []
-    reader = threading.Thread(target=lambda: lines.extend(proc.stdout), daemon=True)
+    stdout = proc.stdout
+    assert stdout is not None
+    reader = threading.Thread(target=lambda: lines.extend(stdout), daemon=True)
     reader.start()
     received: list[tuple[float, str, list]] = []
     handshake = None
@@ -53,7 +55,7 @@ def run_mirrored(text: str, timeout: float = 150) -> tuple[list[tuple[float, str
             asked = True
         try:
             data, _ = client.recvfrom(65536)
-        except socket.timeout:
+        except TimeoutError:
             continue
         for timed in OscPacket(data).messages:
             m = timed.message

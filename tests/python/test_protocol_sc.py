@@ -13,9 +13,9 @@ import subprocess
 from importlib import metadata
 
 import pytest
+from sclang import ROOT, start_sclang
 
 from breather import groups, protocol
-from sclang import ROOT, start_sclang
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,8 @@ def facts() -> dict:
         tmp.cleanup()
     lines = [line for line in out.splitlines() if line.startswith("FACTS ")]
     assert lines, f"sclang printed no facts:\n{out[-3000:]}"
-    return json.loads(lines[0][len("FACTS "):])
+    found: dict = json.loads(lines[0][len("FACTS "):])
+    return found
 
 
 def test_both_sides_speak_the_same_protocol(facts: dict) -> None:

@@ -8,8 +8,9 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
-from breather.takes import sclang_env
 from sclang import ROOT
+
+from breather.takes import sclang_env
 
 QUARK = ROOT / "sc" / "Breather"
 
@@ -36,4 +37,5 @@ def test_quarks_install_of_the_checkout(tmp_path: Path) -> None:
     assert str(QUARK) in config.read_text(), "the install was written into the configuration"
 
     out = _sclang(config, "quark-check.scd", {})
-    assert _line(out, "CHECK") == f"CHECK breather true version {metadata.version('breather')} synthdefs 7 sounds true tests 0"
+    version = metadata.version("breather")
+    assert _line(out, "CHECK") == f"CHECK breather true version {version} synthdefs 7 sounds true tests 0"
