@@ -152,3 +152,21 @@ def test_several_texts_render_in_one_session(text_file, tmp_path):
     assert "".join(b["text"] for b in second_breaths) == second.read_text()
     clash = breather("render", str(text_file), str(text_file), "--out", str(tmp_path / "clash"))
     assert clash.returncode == 2 and "one name" in clash.stderr
+
+
+def test_a_full_disk_fails_cleanly(text_file, tmp_path):
+    """The take does not fit: one line, status 2, nothing left behind (it used to hang)."""
+    out = tmp_path / "full"
+    out.mkdir()
+    # A filesystem that holds the text but not the take (about 2 MB of sound).
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=512k", "tmpfs", str(out)], check=True)
+    try:
+        result = breather("render", str(text_file), "--out", str(out), timeout=120)
+        leftovers = list(out.iterdir())
+    finally:
+        subprocess.run(["umount", str(out)], check=True)
+    assert result.returncode == 2, (result.returncode, result.stderr)
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("breather: "), lines
+    assert "disk" in lines[0] or "No space" in lines[0], lines
+    assert leftovers == [], "no partial files"

@@ -196,6 +196,8 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
             finished = [_finish(work / f"take-{i}", name, stems, text) for i, (name, text) in enumerate(texts)]
         except report.ReportError as error:
             raise TakeError(f"the render is incomplete: {error}") from None
+        except OSError as error:  # a full disk, most likely
+            raise TakeError(f"cannot write the take into {out}: {error.strerror or error}", 2) from None
         return _move_into_place(out, [path for paths in finished for path in paths])
     finally:
         shutil.rmtree(work, ignore_errors=True)

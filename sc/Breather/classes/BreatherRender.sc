@@ -21,7 +21,7 @@ forgotten only after NRT. A file missing anyway fails the render, loudly.
 BreatherRender {
 	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64;
 	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60;
-	var <groups, <timeline, textId;
+	var <groups, <timeline, <failedToWrite = false, textId;
 
 	*new { |text, dir, params, sidecarPort|
 		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
@@ -58,7 +58,8 @@ BreatherRender {
 	}
 
 	// Call from a Routine. Returns nil when the take, the frames and the timeline are
-	// written, or a message saying what went wrong (a full disk, a sidecar that failed).
+	// written, or a message saying what went wrong (a full disk, a sidecar that failed);
+	// `failedToWrite` says whether it was the disk.
 	run {
 		var why;
 		why = this.prWrite("text.txt", text);
@@ -140,6 +141,7 @@ BreatherRender {
 		nrt.options.verbosity = -1;
 		nrt.newAllocators;  // after the options: the buses above the outputs
 		why = try { this.prRecord(nrt) } { |error|
+			failedToWrite = true;
 			"the render failed (is the disk full?): %".format(error.errorString.replace("ERROR: ", ""))
 		};
 		nrt.remove;
@@ -181,7 +183,7 @@ BreatherRender {
 			if(stems) { "float" } { "int16" }, nrt.options, "", length, { done = true; cond.signalAll });
 		cond.waitFor(3600, { done });
 		File.delete(dir +/+ "score.osc");
-		if(File.exists(this.framesPath).not) { ^"the NRT render wrote nothing (is the disk full?)" };
+		if(File.exists(this.framesPath).not) { failedToWrite = true; ^"the NRT render wrote nothing (is the disk full?)" };
 		^this.prWrite("timeline.tsv", this.prTimelineText)
 			?? { this.prWrite("info.tsv", "frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate)) }
 	}
@@ -216,6 +218,7 @@ BreatherRender {
 			file.close;
 			nil
 		} { |error|
+			failedToWrite = true;
 			file !? { try { file.close } };
 			"cannot write % (is the disk full?): %".format(path, error.errorString.replace("ERROR: ", ""))
 		}

@@ -2,7 +2,7 @@
 // file $BREATHER_JOBS (lines of "text path<TAB>work folder") into its work folder
 // (take.wav or stems.wav, frames.wav, timeline.tsv), with the preset $BREATHER_PRESET and
 // the settings $BREATHER_SET ("name=value;name=value"), all in one session.
-// Prints "BREATHER-ERROR <message>" and exits 2 on bad input, 1 when a render fails.
+// Prints "BREATHER-ERROR <message>" and exits 2 on bad input or a full disk, 1 when a render fails.
 (
 var fail = { |message, code = 2| ("BREATHER-ERROR " ++ message).postln; code.exit };
 Routine {
@@ -24,7 +24,8 @@ Routine {
 		var render = BreatherRender(File.readAllString(job[0]), job[1], params, port), why;
 		render.stems = "BREATHER_STEMS".getenv == "1";
 		why = render.run;
-		if(why.notNil) { fail.("%: %".format(job[0], why), 1) };
+		// A disk that cannot take the files is the user's to mend, as bad input is: status 2.
+		if(why.notNil) { fail.("%: %".format(job[0], why), if(render.failedToWrite) { 2 } { 1 }) };
 		count = count + render.timeline.size;
 	};
 	"BREATHER-OK % takes, % groups".format(jobs.size, count).postln;
