@@ -1,10 +1,15 @@
 """The facts that SuperCollider and the sidecar share, written once on the Python side.
 
-Every address, argument list, reply field order, status and error code of the sidecar's
-OSC protocol (``python/PROTOCOL.md``) is defined here; ``service`` builds and parses its
-messages from these definitions, and the tests use them too. The SuperCollider side has
-its own single definition (``BreatherProtocol.sc``); ``tests/python/test_protocol_sc.py``
-holds the two, and PROTOCOL.md's tables, together.
+Every request and reply of the sidecar's OSC protocol (``python/PROTOCOL.md``) is a frozen
+dataclass here: its ``ADDRESS`` and its fields in wire order. A field's wire name is its
+Python name in camelCase (``reply_port`` is ``replyPort``; a trailing ``_`` dodges a Python
+keyword: ``break_`` is ``break``) and its OSC type follows from its annotation
+(``OSC_TYPES``), so each argument list is written exactly once. ``from_args`` checks an
+argument list's count and types and raises ``RequestError``; ``to_message`` builds the
+datagram. ``service`` and the tests build and parse every message through these classes;
+``describe()`` gives the whole protocol as plain data, which ``tests/python/test_protocol.py``
+compares with PROTOCOL.md's tables and the SuperCollider side (``BreatherProtocol.sc``)
+with its own definition.
 
 Also here: the breathing states the mirror sends (its 7th value) and the model constants
 that both sides use (the urgency rule, the default syllable budget, the speech estimate).
@@ -12,8 +17,15 @@ that both sides use (the urgency rule, the default syllable budget, the speech e
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from enum import IntEnum, StrEnum
+from typing import Any, ClassVar, Self, TypeVar, get_type_hints
+
+from pythonosc.osc_message import OscMessage
+from pythonosc.osc_message_builder import OscMessageBuilder
 
 
 class State(IntEnum):
@@ -32,7 +44,7 @@ class State(IntEnum):
 def state_label(code: float) -> str:
     """The name of a state code as a frame carries it (a float); unknown codes read as idle."""
     try:
-        return State(int(round(code))).label
+        return State(round(code)).label
     except ValueError:
         return State.IDLE.label
 
@@ -43,6 +55,237 @@ class Status(StrEnum):
     OK = "ok"  # rendered: path, duration, speechStart and speechEnd are real
     EMPTY = "empty"  # nothing to say: only white space or markers
     ESTIMATED = "estimated"  # TTS failed: duration and speechEnd are an estimate
+
+
+class ErrorCode(StrEnum):
+    """The ``code`` of ``/breather/error``: what kind of request was refused."""
+
+    BAD_REQUEST = "bad-request"  # argument count, types or values
+    UNKNOWN_ADDRESS = "unknown-address"
+    UNKNOWN_TEXT = "unknown-text"  # the text is not held (forgotten, dropped, a restart): send it again
+    BAD_OFFSET = "bad-offset"  # outside the text or not a group boundary
+    BAD_TEXT = "bad-text"  # the inbox file is missing, not `length` bytes or not UTF-8
+    TOO_LARGE = "too-large"  # the text is over MAX_TEXT_BYTES
+    BUSY = "busy"  # too much work queued: ask again later
+    INTERNAL = "internal"  # a fault of the service; it stays up
+
+
+class RequestError(Exception):
+    """A request that cannot be served; it is answered with ``/breather/error code message``."""
+
+    def __init__(self, code: ErrorCode, message: str):
+        super().__init__(message)
+        self.code = code
+
+
+# The largest text the service takes (the pong tells clients). A long novel is 1 or 2 MB;
+# the bound keeps one text and its breath-group index within a few hundred MB of memory.
+MAX_TEXT_BYTES = 16 * 1024 * 1024
+
+# The OSC type of each Python type a field may have.
+OSC_TYPES: dict[type, str] = {int: "i", float: "f", str: "s"}
+
+
+def wire_name(attribute: str) -> str:
+    """A field's name on the wire: camelCase, without a trailing underscore."""
+    head, *rest = attribute.rstrip("_").split("_")
+    return head + "".join(part.capitalize() for part in rest)
+
+
+_ACCEPTED: dict[str, tuple[type, ...]] = {"i": (int,), "f": (int, float), "s": (str,)}
+_WANTED = {"i": "an int", "f": "a number", "s": "a string"}
+
+
+def _checked(value: Any, name: str, osc_type: str) -> Any:
+    """One argument of a parsed message, as its field's type, or RequestError."""
+    # OSC's T and F arrive as Python bools, which are ints: they are no numbers here.
+    if isinstance(value, bool) or not isinstance(value, _ACCEPTED[osc_type]):
+        raise RequestError(ErrorCode.BAD_REQUEST, f"{name} must be {_WANTED[osc_type]}, not {type(value).__name__}")
+    if osc_type == "f" and isinstance(value, (int, float)):
+        if not math.isfinite(value):
+            raise RequestError(ErrorCode.BAD_REQUEST, f"{name} must be a finite number, not {value}")
+        return float(value)  # an int is accepted where a float is expected
+    return value
+
+
+@dataclass(frozen=True)
+class Message:
+    """A message of the protocol; subclasses are made with ``@osc_message(address)``."""
+
+    ADDRESS: ClassVar[str] = ""
+    FIELDS: ClassVar[tuple[tuple[str, str], ...]] = ()  # (wire name, OSC type), in wire order
+
+    @classmethod
+    def signature(cls) -> str:
+        return " ".join(f"{name}:{osc_type}" for name, osc_type in cls.FIELDS)
+
+    @classmethod
+    def from_args(cls, args: Sequence[Any]) -> Self:
+        """The message of an argument list, checked for count and types."""
+        if len(args) != len(cls.FIELDS):
+            raise RequestError(ErrorCode.BAD_REQUEST, f"{cls.ADDRESS} takes {len(cls.FIELDS)} arguments "
+                               f"({cls.signature()}), not {len(args)}")
+        return cls(*(_checked(value, name, osc_type) for value, (name, osc_type) in zip(args, cls.FIELDS, strict=True)))
+
+    @classmethod
+    def parse(cls, message: OscMessage) -> Self:
+        if message.address != cls.ADDRESS:
+            raise RequestError(ErrorCode.BAD_REQUEST, f"expected {cls.ADDRESS}, not {message.address}")
+        return cls.from_args(message.params)
+
+    def args(self) -> tuple[Any, ...]:
+        return tuple(getattr(self, field.name) for field in dataclasses.fields(self))
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields by their wire names."""
+        return {name: value for (name, _), value in zip(self.FIELDS, self.args(), strict=True)}
+
+    def to_message(self) -> OscMessage:
+        builder = OscMessageBuilder(self.ADDRESS)
+        for value, (_, osc_type) in zip(self.args(), self.FIELDS, strict=True):
+            builder.add_arg(value, osc_type)
+        return builder.build()
+
+
+M = TypeVar("M", bound=Message)
+
+
+def osc_message(address: str) -> Callable[[type[M]], type[M]]:
+    """Give a message dataclass its address and its wire fields, from its annotations."""
+    def register(cls: type[M]) -> type[M]:
+        hints = get_type_hints(cls)
+        cls.ADDRESS = address
+        cls.FIELDS = tuple((wire_name(f.name), OSC_TYPES[hints[f.name]]) for f in dataclasses.fields(cls))
+        return cls
+    return register
+
+
+@dataclass(frozen=True)
+class Request(Message):
+    """Every request starts with the client's request id and the port to answer at (0: the sender's)."""
+
+    id: int
+    reply_port: int
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.reply_port < 65536:
+            raise RequestError(ErrorCode.BAD_REQUEST, f"replyPort {self.reply_port} is not 0 or 1..65535")
+
+
+@osc_message("/breather/ping")
+@dataclass(frozen=True)
+class Ping(Request):
+    pass
+
+
+@osc_message("/breather/text/load")
+@dataclass(frozen=True)
+class TextLoad(Request):
+    """Take the text in ``file``, a bare file name in the service's inbox, as ``text_id``."""
+
+    text_id: str
+    file: str
+    length: int  # in bytes
+
+
+@osc_message("/breather/text/forget")
+@dataclass(frozen=True)
+class TextForget(Request):
+    text_id: str
+
+
+@osc_message("/breather/group")
+@dataclass(frozen=True)
+class GroupRequest(Request):
+    """The breath group of a held text that starts at ``offset`` (bytes), rendered and measured."""
+
+    text_id: str
+    offset: int
+    length_utterance: float
+    urgency_limit: float
+    markers: str
+    lang: str
+    rate: float
+    volume: float
+    voice: str
+
+
+@osc_message("/breather/pong")
+@dataclass(frozen=True)
+class Pong(Message):
+    id: int
+    version: str
+    pid: int
+    inbox: str  # the absolute path of the folder to put texts into
+    max_text_bytes: int
+
+
+@osc_message("/breather/text/ok")
+@dataclass(frozen=True)
+class TextOk(Message):
+    id: int
+    text_id: str
+    length: int
+
+
+@osc_message("/breather/text/forgotten")
+@dataclass(frozen=True)
+class TextForgotten(Message):
+    id: int
+    text_id: str
+    held: int  # 1 if the text was held
+
+
+@osc_message("/breather/group/reply")
+@dataclass(frozen=True)
+class GroupReply(Message):
+    id: int
+    text_id: str
+    status: str  # a Status
+    start: int
+    end: int
+    syllables: int
+    break_: str
+    spoken: str
+    path: str
+    duration: float
+    speech_start: float
+    speech_end: float
+    message: str
+
+
+@osc_message("/breather/error")
+@dataclass(frozen=True)
+class ErrorReply(Message):
+    id: int  # -1 when the request had none
+    code: str  # an ErrorCode
+    message: str
+
+
+REQUESTS: dict[str, type[Request]] = {cls.ADDRESS: cls for cls in (Ping, TextLoad, TextForget, GroupRequest)}
+REPLIES: dict[str, type[Message]] = {
+    cls.ADDRESS: cls for cls in (Pong, TextOk, TextForgotten, GroupReply, ErrorReply)}
+
+
+def parse_request(address: str, args: Sequence[Any]) -> Request:
+    """The request a datagram holds, or RequestError (``unknown-address``, ``bad-request``)."""
+    kind = REQUESTS.get(address)
+    if kind is None:
+        raise RequestError(ErrorCode.UNKNOWN_ADDRESS, f"no such address: {address[:200]}")
+    return kind.from_args(args)
+
+
+def describe() -> dict[str, Any]:
+    """The whole protocol as plain, JSON-able data."""
+    def fields(kinds: dict[str, Any]) -> dict[str, list[list[str]]]:
+        return {address: [[name, osc_type] for name, osc_type in kind.FIELDS] for address, kind in kinds.items()}
+    return {
+        "requests": fields(REQUESTS),
+        "replies": fields(REPLIES),
+        "errors": [code.value for code in ErrorCode],
+        "statuses": [status.value for status in Status],
+        "states": {state.label: state.value for state in State},
+    }
 
 
 # The paper's urgencyLimit defaults to twice the syllable budget (BreathParams.lowLevel).
