@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import soundfile
 
-from breather.cache import RenderCache, render_key
+from breather.cache import RenderCache, default_cache_dir, render_key
 from breather.measure import measure
 from breather.speech import SpeechRenderer
 from breather.texts import HeldText, TextError, TextStore, checksum
@@ -56,6 +56,31 @@ def test_cache_is_private_bounded_and_evicts_the_oldest(tmp_path):
         os.utime(path, ns=(i * 10**9, i * 10**9))  # distinct ages, oldest first
     present = [cache.lookup(k) is not None for k in keys]
     assert present == [False, False, True, True]
+
+
+def test_pinned_renders_are_not_evicted_until_released(tmp_path):
+    cache = RenderCache(tmp_path / "c", max_bytes=25_000)
+    keys = [render_key(text=str(i)) for i in range(4)]
+    paths = []
+    for i, key in enumerate(keys):
+        temp = cache.temp_path_for(key)
+        temp.write_bytes(b"x" * 10_000)
+        paths.append(cache.commit(key, temp, pin="text"))
+        os.utime(paths[-1], ns=(i * 10**9, i * 10**9))  # distinct ages, oldest first
+    assert all(p.exists() for p in paths), "pinned files stay, over the bound"
+    assert cache.pinned() == {str(p) for p in paths}
+    assert cache.lookup(keys[0], pin="other") == paths[0]  # the oldest, used by another text too
+    os.utime(paths[0], ns=(0, 0))
+    assert cache.unpin("text"), "over the bound once released"
+    assert cache.pinned() == {str(paths[0])}
+    cache.evict()
+    assert [p.exists() for p in paths] == [True, False, False, True]  # pinned, evicted, evicted, newest
+    assert not cache.unpin("never-pinned")
+
+
+def test_the_default_cache_is_in_the_users_cache_folder(monkeypatch, tmp_path):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert default_cache_dir() == tmp_path / "xdg" / "breather" / "renders"
 
 
 def test_cache_refuses_keys_that_are_not_hashes(tmp_path):

@@ -6,24 +6,34 @@ of mode 0700 (by default under the user's cache directory), are written to a tem
 name and moved into place, so a reader never sees half a file and two renders of the same
 text at once are safe. The cache is bounded in bytes; when it grows past the bound the
 files used longest ago go first (a hit touches its file).
+
+A file handed out for a text is *pinned* to it until the text is released (forgotten,
+replaced or dropped by the sidecar): SuperCollider reads the files of a whole text when it
+renders offline, after asking for all its groups, so eviction must not take the early ones
+meanwhile. Eviction skips pinned files, and the cache may then stay over its bound until
+they are released.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import threading
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+
+import platformdirs
+
+log = logging.getLogger("breather.cache")
 
 DEFAULT_MAX_BYTES = 512 * 1024 * 1024
 
 
 def default_cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "breather" / "renders"
+    return Path(platformdirs.user_cache_dir("breather")) / "renders"
 
 
 def render_key(**fields: object) -> str:
@@ -43,7 +53,9 @@ class RenderCache:
         self.max_bytes = max_bytes
         self._locks: dict[str, threading.Lock] = {}
         self._locks_guard = threading.Lock()
-        self._evict_guard = threading.Lock()
+        self._evict_guard = threading.Lock()  # also guards the pins: a file is pinned or evicted, never both
+        self._pins: dict[str, set[str]] = {}  # owner (a text id) -> the paths pinned to it
+        self._over_bound_logged = False
         self._total = sum(size for _, _, size in self._entries())
 
     def path_for(self, key: str) -> Path:
@@ -64,30 +76,48 @@ class RenderCache:
         with lock:
             yield
 
-    def lookup(self, key: str) -> Path | None:
+    def lookup(self, key: str, pin: str | None = None) -> Path | None:
+        """The file of a key if the cache has it, touched (and pinned to ``pin``)."""
         path = self.path_for(key)
-        try:
-            os.utime(path)
-        except FileNotFoundError:
-            return None
+        with self._evict_guard:
+            try:
+                os.utime(path)
+            except FileNotFoundError:
+                return None
+            self._pin(pin, path)
         return path
 
-    def commit(self, key: str, temp: Path) -> Path:
-        """Move a finished temporary file into place, then keep the cache within bounds."""
+    def commit(self, key: str, temp: Path, pin: str | None = None) -> Path:
+        """Move a finished temporary file into place (pinned to ``pin``), then keep the bound."""
         path = self.path_for(key)
         size = temp.stat().st_size
-        os.replace(temp, path)
         with self._evict_guard:
+            os.replace(temp, path)
+            self._pin(pin, path)
             self._total += size
             over = self._total > self.max_bytes
         if over:
             self.evict()
         return path
 
+    def _pin(self, owner: str | None, path: Path) -> None:
+        if owner is not None:
+            self._pins.setdefault(owner, set()).add(str(path))
+
+    def unpin(self, owner: str) -> bool:
+        """Release the files pinned to an owner; True if the cache is over its bound (``evict`` then)."""
+        with self._evict_guard:
+            released = self._pins.pop(owner, None)
+            return released is not None and self._total > self.max_bytes
+
+    def pinned(self) -> set[str]:
+        with self._evict_guard:
+            return set().union(*self._pins.values())
+
     def _entries(self) -> list[tuple[int, str, int]]:
         entries = []
         for entry in os.scandir(self.directory):
-            if entry.name.endswith(".wav") and not entry.name.startswith("."):
+            if entry.name.endswith(".wav") and not entry.name.startswith(".") and entry.is_file():
                 try:
                     info = entry.stat()
                 except FileNotFoundError:
@@ -96,16 +126,24 @@ class RenderCache:
         return entries
 
     def evict(self) -> None:
-        """Remove the files used longest ago until the cache is within its bound."""
+        """Remove the unpinned files used longest ago until the cache is within its bound."""
         with self._evict_guard:
             entries = sorted(self._entries())
             total = sum(size for _, _, size in entries)
+            pinned = set().union(*self._pins.values())
             for _, path, size in entries[:-1]:  # the newest file stays: it was just handed out
                 if total <= self.max_bytes:
                     break
+                if path in pinned:
+                    continue
                 try:
                     os.remove(path)
                     total -= size
                 except FileNotFoundError:
                     pass
             self._total = total
+            over = total > self.max_bytes
+            if over and not self._over_bound_logged:
+                log.info("render cache holds %.1f MB, over its bound of %.1f MB: %d files are pinned by texts "
+                         "in use", total / 1e6, self.max_bytes / 1e6, len(pinned))
+            self._over_bound_logged = over

@@ -8,6 +8,9 @@ character can still breathe in time.
 Loudness is not rendered: files are made at the TTS volume asked for (1.0 by default),
 and SuperCollider applies ``speakingLoudness`` as gain at playback, so a change of loudness
 needs no new render and reuses the cache.
+
+A render asked for on behalf of a text is pinned to it in the cache (``pin``), so that the
+file stays while the text is in use.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from dataclasses import dataclass
 from breather import __version__
 from breather.cache import RenderCache, render_key
 from breather.measure import Measurement, measure
+from breather.protocol import Status
 from breather.tts import TTSError, TTSPool, VoiceSettings, engine_version, estimate_duration
 
 
@@ -26,7 +30,7 @@ from breather.tts import TTSError, TTSPool, VoiceSettings, engine_version, estim
 class Rendered:
     """The answer for one utterance; ``path`` is "" when nothing was rendered."""
 
-    status: str  # "ok", "empty" (nothing to say) or "estimated" (TTS failed)
+    status: Status
     path: str
     duration: float
     speech_start: float
@@ -34,23 +38,33 @@ class Rendered:
     message: str = ""
 
     @classmethod
-    def measured(cls, path: str, m: Measurement) -> "Rendered":
-        return cls("ok", path, m.duration, m.speech_start, m.speech_end)
+    def measured(cls, path: str, m: Measurement) -> Rendered:
+        return cls(Status.OK, path, m.duration, m.speech_start, m.speech_end)
 
 
 class SpeechRenderer:
+    """Renders through a TTS pool into a cache; ``close`` stops the pool's processes."""
+
     def __init__(self, cache: RenderCache, pool: TTSPool):
         self.cache = cache
         self.pool = pool
         self.engine = f"{pool.engine_spec}; {engine_version()}; breather {__version__}"
 
-    def render(self, spoken: str, syllables: int, settings: VoiceSettings) -> Rendered:
+    @property
+    def start_error(self) -> str | None:
+        """Why the TTS engine could not start, if it could not (every render is then an estimate)."""
+        return self.pool.start_error
+
+    def close(self) -> None:
+        self.pool.close()
+
+    def render(self, spoken: str, syllables: int, settings: VoiceSettings, pin: str | None = None) -> Rendered:
         if not spoken.strip():
-            return Rendered("empty", "", 0.0, 0.0, 0.0)
+            return Rendered(Status.EMPTY, "", 0.0, 0.0, 0.0)
         key = render_key(text=spoken, rate=settings.rate, volume=settings.volume,
                          voice=settings.voice, engine=self.engine)
         with self.cache.lock(key):
-            path = self.cache.lookup(key)
+            path = self.cache.lookup(key, pin)
             if path is not None:
                 with contextlib.suppress(RuntimeError, OSError):
                     return Rendered.measured(str(path), measure(path))
@@ -58,10 +72,10 @@ class SpeechRenderer:
             try:
                 self.pool.render(spoken, str(temp), settings)
                 m = measure(temp)
-                path = self.cache.commit(key, temp)
+                path = self.cache.commit(key, temp, pin)
             except (TTSError, RuntimeError, OSError) as error:
                 with contextlib.suppress(OSError):
                     os.remove(temp)
                 estimate = estimate_duration(syllables, settings.rate)
-                return Rendered("estimated", "", estimate, 0.0, estimate, str(error))
+                return Rendered(Status.ESTIMATED, "", estimate, 0.0, estimate, str(error))
         return Rendered.measured(str(path), m)
