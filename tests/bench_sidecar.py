@@ -20,8 +20,9 @@ from pathlib import Path
 HERE = Path(__file__).parent / "python"
 sys.path.insert(0, str(HERE))
 
+from breather.protocol import TextOk  # noqa: E402
 from conftest import Sidecar  # noqa: E402
-from oscclient import OscClient, group_fields  # noqa: E402
+from oscclient import OscClient, expect, group_reply  # noqa: E402
 
 DEFAULT_LENGTH_INSPIRATION = 0.6
 PROSE = (HERE / "data" / "prose.txt").read_text()
@@ -35,16 +36,17 @@ def main(wanted: int = 240) -> None:
         car = Sidecar(Path(cache) / "renders").start()
         client = OscClient(car.port)
         try:
-            assert client.send_text("bench", data).address == "/breather/text/ok"
-            latencies, offset, statuses = [], 0, set()
+            expect(TextOk, client.load_text("bench", data))
+            latencies: list[float] = []
+            offset, statuses = 0, set()
             while offset < len(data) and len(latencies) < wanted:
                 started = time.perf_counter()
-                reply = group_fields(client.group("bench", offset, 14, 28))
+                reply = group_reply(client.group("bench", offset, 14, 28))
                 elapsed = time.perf_counter() - started
-                statuses.add(reply["status"])
-                if 10 <= reply["syllables"] <= 20:
+                statuses.add(reply.status)
+                if 10 <= reply.syllables <= 20:
                     latencies.append(elapsed)
-                offset = reply["end"]
+                offset = reply.end
         finally:
             client.close()
             car.stop()

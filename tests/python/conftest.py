@@ -16,15 +16,21 @@ BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "b
 
 
 class Sidecar:
-    def __init__(self, cache: Path, *extra: str, env: dict | None = None):
+    """``breather serve`` with its cache (and inbox) in ``cache``."""
+
+    proc: subprocess.Popen[str]  # set by start
+
+    def __init__(self, cache: Path, *extra: str, env: dict[str, str] | None = None):
         self.cache = cache
         self.args = [BREATHER, "serve", "--port", "0", "--cache", str(cache), *extra]
         self.env = {**os.environ, "PYTHONPATH": str(HERE), **(env or {})}
-        self.proc: subprocess.Popen | None = None
+        self.running = False
         self.port = 0
 
-    def start(self) -> "Sidecar":
+    def start(self) -> Sidecar:
         self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=self.env, text=True)
+        self.running = True
+        assert self.proc.stdout is not None and self.proc.stderr is not None
         line = self.proc.stdout.readline()
         match = re.search(r"serving on 127\.0\.0\.1:(\d+)", line)
         if not match:
@@ -34,8 +40,9 @@ class Sidecar:
         return self
 
     def stop(self) -> int:
-        if self.proc is None:
+        if not self.running:
             return 0
+        self.running = False
         if self.proc.poll() is None:
             self.proc.terminate()
         try:
@@ -43,9 +50,9 @@ class Sidecar:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             code = self.proc.wait()
-        self.proc.stdout.close()
-        self.proc.stderr.close()
-        self.proc = None
+        for stream in (self.proc.stdout, self.proc.stderr):
+            if stream is not None:
+                stream.close()
         return code
 
 
@@ -53,7 +60,7 @@ class Sidecar:
 def sidecar_factory(tmp_path):
     started: list[Sidecar] = []
 
-    def make(*extra: str, cache: Path | None = None, env: dict | None = None) -> Sidecar:
+    def make(*extra: str, cache: Path | None = None, env: dict[str, str] | None = None) -> Sidecar:
         car = Sidecar(cache or tmp_path / "cache", *extra, env=env).start()
         started.append(car)
         return car

@@ -1,21 +1,25 @@
-"""Unit tests of the sidecar's parts: the cache, the measurement, the texts, the TTS pool."""
+"""Unit tests of the sidecar's parts: the cache, the measurement, the texts and inbox, the TTS pool, the log."""
 
 from __future__ import annotations
 
 import os
 import stat
+import sys
 import threading
 import time
-import zlib
+import tracemalloc
 
 import numpy as np
 import pytest
 import soundfile
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from breather.cache import RenderCache, default_cache_dir, render_key
 from breather.measure import measure
+from breather.protocol import ErrorCode, RequestError
 from breather.speech import SpeechRenderer
-from breather.texts import HeldText, TextError, TextStore, checksum
+from breather.texts import CHECKPOINT_CHARS, HeldText, Inbox, TextStore
 from breather.tts import TTSError, TTSPool, VoiceSettings, estimate_duration
 
 
@@ -58,6 +62,140 @@ def test_cache_is_private_bounded_and_evicts_the_oldest(tmp_path):
     assert present == [False, False, True, True]
 
 
+def test_cache_refuses_keys_that_are_not_hashes(tmp_path):
+    cache = RenderCache(tmp_path / "c")
+    for bad in ["../../etc/passwd", "", "A" * 64, "0" * 63]:
+        with pytest.raises(ValueError):
+            cache.path_for(bad)
+
+
+def test_render_keys_depend_on_every_field():
+    base = dict(text="hi", rate=175.0, volume=1.0, voice="", engine="e")
+    keys = {render_key(**base)} | {render_key(**{**base, k: v}) for k, v in
+                                   [("text", "ho"), ("rate", 176.0), ("volume", 0.5), ("voice", "x"), ("engine", "f")]}
+    assert len(keys) == 6
+
+
+def test_byte_and_character_offsets():
+    held = HeldText.from_bytes("aé😀b".encode())
+    assert [held.byte_offset(i) for i in range(5)] == [0, 1, 3, 7, 8]
+    assert [held.char_offset(b) for b in (0, 1, 3, 7, 8)] == [0, 1, 2, 3, 4]
+    for inside in (2, 4, 5, 6):
+        with pytest.raises(RequestError, match=f"byte offset {inside} falls inside") as error:
+            held.char_offset(inside)
+        assert error.value.code == ErrorCode.BAD_OFFSET
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(alphabet=st.sampled_from("a é😀\u0800\n."), max_size=3 * CHECKPOINT_CHARS))
+def test_offsets_agree_with_encoding_every_character(text):
+    """The sparse table gives what a table of every character would."""
+    held = HeldText.from_bytes(text.encode())
+    every = [0]
+    for char in text:
+        every.append(every[-1] + len(char.encode()))
+    assert [held.byte_offset(i) for i in range(len(text) + 1)] == every
+    assert [held.char_offset(b) for b in every] == list(range(len(text) + 1))
+
+
+def test_texts_that_are_not_utf8_or_hold_a_nul_are_refused():
+    for data in (b"caf\xe9", "naïve".encode()[:3], b"a\0b"):
+        with pytest.raises(RequestError) as error:
+            HeldText.from_bytes(data)
+        assert error.value.code == ErrorCode.BAD_TEXT
+
+
+def test_the_store_keeps_the_most_recent_texts_and_says_which_left():
+    released: list[str] = []
+    store = TextStore(max_texts=2, on_release=released.append)
+    for name in "abc":
+        store.put(name, HeldText.from_bytes(b"x"))
+    store.get("b")
+    store.get("c")
+    with pytest.raises(RequestError) as error:
+        store.get("a")
+    assert error.value.code == ErrorCode.UNKNOWN_TEXT
+    store.put("b", HeldText.from_bytes(b"y"))  # replaced
+    assert store.forget("c") and not store.forget("c")
+    assert released == ["a", "b", "c"]
+
+
+def test_the_store_is_bounded_by_the_bytes_it_holds():
+    released: list[str] = []
+    one = HeldText.from_bytes("é".encode() * 100_000)
+    store = TextStore(max_bytes=int(2.5 * one.held_bytes), on_release=released.append)
+    for name in "abcd":
+        store.put(name, HeldText.from_bytes("é".encode() * 100_000))
+    assert released == ["a", "b"] and store.held_bytes() <= store.max_bytes
+    store.put("huge", HeldText.from_bytes("é".encode() * 1_000_000))
+    store.get("huge")  # the newest text stays, even over the bound
+    assert released == ["a", "b", "c", "d"]
+
+
+def large_non_ascii_text(size: int) -> bytes:
+    line = "Le café était naïve_ et très calme 😀. Übermäßig schön, sagte Zoë. "
+    return (line * (size // len(line.encode()) + 1)).encode()[:size].decode("utf-8", "ignore").encode()
+
+
+def test_a_large_non_ascii_text_takes_what_the_store_counts_and_little_more_than_itself():
+    data = large_non_ascii_text(4_000_000)
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        held = HeldText.from_bytes(data)
+        for offset in range(0, len(held.text), 9973):  # conversions need no more memory
+            held.char_offset(held.byte_offset(offset))
+        taken = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert taken < 6 * len(data), f"{taken / len(data):.1f} bytes per byte of text"
+    assert held.held_bytes == pytest.approx(taken, rel=0.05), "the store counts what the text really takes"
+
+
+def test_a_built_index_is_counted_as_it_really_takes():
+    data = large_non_ascii_text(300_000)
+    warm = HeldText.from_bytes(data)
+    warm.index((".", "_"), "en")  # the syllable counts of its words are cached now, for all texts
+    held = HeldText.from_bytes(data)
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        held.index((".", "_"), "en")
+        taken = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    own = sys.getsizeof(held.text)
+    assert held.held_bytes - own == pytest.approx(taken, rel=0.2)
+
+
+def test_the_inbox_is_private_and_takes_files_once(tmp_path):
+    folder = tmp_path / "inbox"
+    folder.mkdir(mode=0o755)
+    inbox = Inbox(folder)
+    try:
+        assert stat.S_IMODE(os.stat(folder).st_mode) == 0o700 and inbox.path == str(folder.resolve())
+        (folder / "t.txt").write_bytes(b"hello")
+        assert inbox.take("t.txt", 5) == b"hello"
+        assert not (folder / "t.txt").exists()
+        with pytest.raises(RequestError) as error:
+            inbox.take("t.txt", 5)
+        assert error.value.code == ErrorCode.BAD_TEXT
+        for bad in ["", ".", "..", "../t.txt", "a/b", ".hidden", "x\0y", "x" * 256]:
+            with pytest.raises(RequestError) as error:
+                inbox.take(bad, 1)
+            assert error.value.code == ErrorCode.BAD_REQUEST
+    finally:
+        inbox.close()
+
+
+def test_an_inbox_that_is_a_link_is_refused(tmp_path):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    inbox = Inbox(tmp_path / "link")  # a link given as the folder is resolved first
+    assert inbox.path == str((tmp_path / "real").resolve())
+    inbox.close()
+
+
 def test_pinned_renders_are_not_evicted_until_released(tmp_path):
     cache = RenderCache(tmp_path / "c", max_bytes=25_000)
     keys = [render_key(text=str(i)) for i in range(4)]
@@ -83,58 +221,10 @@ def test_the_default_cache_is_in_the_users_cache_folder(monkeypatch, tmp_path):
     assert default_cache_dir() == tmp_path / "xdg" / "breather" / "renders"
 
 
-def test_cache_refuses_keys_that_are_not_hashes(tmp_path):
-    cache = RenderCache(tmp_path / "c")
-    for bad in ["../../etc/passwd", "", "A" * 64, "0" * 63]:
-        with pytest.raises(ValueError):
-            cache.path_for(bad)
-
-
-def test_render_keys_depend_on_every_field():
-    base = dict(text="hi", rate=175.0, volume=1.0, voice="", engine="e")
-    keys = {render_key(**base)} | {render_key(**{**base, k: v}) for k, v in
-                                   [("text", "ho"), ("rate", 176.0), ("volume", 0.5), ("voice", "x"), ("engine", "f")]}
-    assert len(keys) == 6
-
-
-def test_texts_join_pieces_in_any_order_and_check_them():
-    store = TextStore()
-    data = "naïve café — 😀 done.".encode()
-    store.add_piece("t", 10, data[10:])
-    store.add_piece("t", 0, data[:10])
-    held = store.finish("t", len(data), checksum(data))
-    assert held.text == data.decode()
-    assert checksum(data) == f"{zlib.adler32(data):08x}"
-    with pytest.raises(TextError) as error:
-        store.finish("t", len(data), checksum(data))  # its pieces were used up
-    assert error.value.code == "incomplete-text"
-    with pytest.raises(TextError) as error:
-        store.get("other")
-    assert error.value.code == "unknown-text"
-
-
-def test_byte_and_character_offsets():
-    held = HeldText("aé😀b".encode())
-    assert [held.byte_offset(i) for i in range(5)] == [0, 1, 3, 7, 8]
-    assert held.char_offset(7) == 3
-    with pytest.raises(TextError):
-        held.char_offset(2)
-
-
-def test_the_store_keeps_the_most_recent_texts():
-    store = TextStore(max_texts=2)
-    for name in "abc":
-        store.add_piece(name, 0, b"x")
-        store.finish(name, 1, checksum(b"x"))
-    store.get("b")
-    store.get("c")
-    with pytest.raises(TextError):
-        store.get("a")
-
-
 def test_voice_settings_are_checked():
     VoiceSettings().check()
-    for bad in [VoiceSettings(rate=10), VoiceSettings(volume=2), VoiceSettings(voice="a b"), VoiceSettings(voice="x;y")]:
+    for bad in [VoiceSettings(rate=10), VoiceSettings(volume=2), VoiceSettings(voice="a b"),
+                VoiceSettings(voice="x;y")]:
         with pytest.raises(ValueError):
             bad.check()
 

@@ -18,6 +18,7 @@ from typing import Callable, NoReturn, Sequence
 
 from breather import __version__, cache, groups, speech, syllables, takes, tts
 from breather.service import SidecarService
+from breather.texts import Inbox
 
 
 class UsageError(Exception):
@@ -99,6 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--parent-pid", type=int, default=None, metavar="PID",
                        help="exit when this process (the sclang that started us) is gone")
     serve.add_argument("--tts-workers", type=_count, default=2, metavar="N", help="TTS processes (default 2)")
+    serve.add_argument("--inbox", default=None, metavar="DIR",
+                       help="the private folder clients put texts into (default: the cache's inbox/)")
     _cache_options(serve)
 
     render = commands.add_parser("render", help="render texts offline (NRT), four files for each")
@@ -217,17 +220,24 @@ def _run_measure(args: argparse.Namespace) -> str:
 
 def _run_serve(args: argparse.Namespace) -> str:
     renderer = _renderer(args, workers=args.tts_workers)
+    inbox_dir = Path(args.inbox) if args.inbox else renderer.cache.directory / "inbox"
     try:
-        service = SidecarService(renderer, args.host, args.port)
+        inbox = Inbox(inbox_dir)
     except OSError as error:
-        renderer.pool.close()
+        renderer.close()
+        raise UsageError(f"cannot use inbox {inbox_dir}: {error.strerror or error}") from None
+    try:
+        service = SidecarService(renderer, inbox, args.host, args.port)
+    except OSError as error:
+        renderer.close()
+        inbox.close()
         raise UsageError(f"cannot listen on {args.host}:{args.port}: {error.strerror or error}") from None
     service.stop_on_signals()
     threading.Thread(target=syllables.count_word, args=("warm",), daemon=True).start()  # load the dictionary now
     if args.parent_pid is not None:
         service.stop_when_parent_exits(args.parent_pid)
-    if renderer.pool.start_error:
-        print(f"breather: warning: {renderer.pool.start_error}; groups get estimated durations", file=sys.stderr)
+    if renderer.start_error:
+        print(f"breather: warning: {renderer.start_error}; groups get estimated durations", file=sys.stderr)
     try:
         print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()})", flush=True)
     except BrokenPipeError:  # nobody reads our output; serve all the same

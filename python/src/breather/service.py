@@ -1,16 +1,23 @@
 """The sidecar's OSC service: texts in, breath groups out, rendered and measured.
 
-One UDP socket (python-osc) receives every request in order, so the pieces of a text,
-its end and the requests that follow are handled in the order they were sent. Requests
-that take time, the breath groups, run on a thread pool, so that a slow render never
-delays a ping. Every request carries an id that its reply carries back, and replies
+Two threads share one UDP socket. The *receiving* thread reads every datagram as it comes
+and answers pings at once; it does nothing slow, so that a ping is answered promptly even
+under a flood. Every other request goes, in the order it came, to the *request* thread
+through a bounded queue (``MAX_QUEUED_REQUESTS``; past it a datagram is dropped, as UDP
+may). The request thread parses each request through ``protocol``, takes texts from the
+inbox (local files of bounded size) and forgets them, so that a group asked for after a
+text was loaded finds it, and hands breath groups, which take time (an index to build, a
+render), to a pool of worker threads: at most ``MAX_PENDING_GROUPS`` of them wait or run at
+once, and past that a group gets ``busy`` at once. Replies carry the request's id back and
 leave from the service's own port (SuperCollider filters by it) to the sender's host, at
-the sender's port or the reply port the request names. The addresses, their arguments
-and their replies are listed in ``python/PROTOCOL.md``.
+the sender's port or the reply port the request names. The protocol is
+``python/PROTOCOL.md``.
 
 Nothing in a request is ever run as code: arguments are checked for count and type, and
-anything else gets ``/breather/error``. The service keeps no state that SuperCollider
-cannot rebuild: the texts are SuperCollider's, the renders are in the cache.
+anything else gets ``/breather/error``; addresses are matched exactly, never as patterns.
+The service keeps no state that SuperCollider cannot rebuild: the texts are SuperCollider's,
+the renders are in the cache. The files rendered for a text stay pinned in the cache until
+the text leaves the store.
 """
 
 from __future__ import annotations
@@ -18,204 +25,256 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import queue
 import signal
 import socket
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Callable
+from typing import Any
 
-from pythonosc.dispatcher import Dispatcher
-from pythonosc.osc_message_builder import OscMessageBuilder
-from pythonosc.osc_server import BlockingOSCUDPServer
+from pythonosc.osc_packet import OscPacket
 
 from breather import __version__
 from breather.groups import check_budget, parse_markers
+from breather.protocol import (
+    MAX_TEXT_BYTES,
+    REQUESTS,
+    ErrorCode,
+    ErrorReply,
+    GroupReply,
+    GroupRequest,
+    Message,
+    Ping,
+    Pong,
+    Request,
+    RequestError,
+    TextForget,
+    TextForgotten,
+    TextLoad,
+    TextOk,
+    parse_request,
+)
 from breather.speech import SpeechRenderer
 from breather.syllables import check_language
-from breather.texts import TextError, TextStore
+from breather.texts import MAX_HELD_BYTES, HeldText, Inbox, TextStore, check_text_id
 from breather.tts import VoiceSettings
 
 log = logging.getLogger("breather.service")
 
 MAX_SYLLABLES = 1000  # a longer group would not fit its reply in one datagram
+# Groups waiting or being rendered at once. A character asks for its next group only when
+# the last one has come back (the next offset is in the reply), so each character or
+# offline render has about one group in flight, and 64 serves dozens of them. A request
+# queued behind more would answer too late to be spoken: ``busy`` at once is better.
+MAX_PENDING_GROUPS = 64
+# Requests read but not yet handled. The request thread handles some 5,000 a second, so
+# this is 50 ms of work at most, and at most 16 MB of datagrams (64 KB each at the most).
+MAX_QUEUED_REQUESTS = 256
+MAX_DATAGRAM = 65536  # the largest UDP payload: every datagram is read whole
+RECEIVE_BUFFER = 4 * 1024 * 1024  # the kernel's buffer, beyond its small default: room for bursts
+# The receiving thread reads up to this many datagrams each time it wakes (and waits for
+# the interpreter's lock): under a flood, one wake-up per burst, not one per datagram.
+READ_BATCH = 256
+_PING_PREFIX = Ping.ADDRESS.encode() + b"\0"  # an OSC message to /breather/ping starts so
 
 
-class RequestError(ValueError):
-    def __init__(self, code: str, message: str):
-        super().__init__(message)
-        self.code = code
+def _request_id(args: tuple[Any, ...]) -> int:
+    """A request's id, read before the request is checked: -1 if it has none."""
+    if args and isinstance(args[0], int) and not isinstance(args[0], bool):
+        return args[0]
+    return -1
 
 
-def _arguments(args: tuple[Any, ...], types: str, names: str) -> list[Any]:
-    """Check a request's arguments against a type string: i int, f number, s string, b blob."""
-    expected = names.split()
-    if len(args) != len(types):
-        raise RequestError("bad-request", f"expected {len(types)} arguments ({names}), got {len(args)}")
-    out: list[Any] = []
-    for value, kind, name in zip(args, types, expected):
-        if kind == "i" and isinstance(value, int) and not isinstance(value, bool):
-            out.append(value)
-        elif kind == "f" and isinstance(value, (int, float)) and not isinstance(value, bool):
-            out.append(float(value))
-        elif kind == "s" and isinstance(value, str):
-            out.append(value)
-        elif kind == "b" and isinstance(value, (bytes, bytearray)):
-            out.append(bytes(value))
-        else:
-            wanted = {"i": "an int", "f": "a number", "s": "a string", "b": "a blob"}[kind]
-            raise RequestError("bad-request", f"{name} must be {wanted}, not {type(value).__name__}")
-    return out
-
-
-class _Server(BlockingOSCUDPServer):
-    max_packet_size = 65536  # socketserver's default of 8192 would cut text pieces short
-
-    def server_bind(self) -> None:
-        # Room for bursts (the pieces of a long text) beyond the kernel's small default.
-        with contextlib.suppress(OSError):
-            self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * 1024 * 1024)
-        super().server_bind()
-
-    def handle_error(self, request: Any, client_address: Any) -> None:
-        log.warning("dropped a datagram from %s: %s", client_address, sys.exc_info()[1])
+def _reply_target(sender: tuple[str, int], args: tuple[Any, ...]) -> tuple[str, int]:
+    """Where a reply goes: the sender's host, at the reply port the request names, if it is one."""
+    port = args[1] if len(args) > 1 else 0
+    if isinstance(port, int) and not isinstance(port, bool) and 0 < port < 65536:
+        return (sender[0], port)
+    return sender
 
 
 class SidecarService:
     """The OSC service; ``serve_forever`` until ``stop``."""
 
-    def __init__(self, renderer: SpeechRenderer, host: str = "127.0.0.1", port: int = 0,
-                 store: TextStore | None = None, workers: int = 4):
+    def __init__(self, renderer: SpeechRenderer, inbox: Inbox, host: str = "127.0.0.1", port: int = 0,
+                 workers: int = 4, max_held_bytes: int = MAX_HELD_BYTES):
         self.renderer = renderer
-        self.store = store or TextStore()
-        self.dispatcher = Dispatcher(strict_timing=False)  # a future time tag must not stall us
-        routes: dict[str, Callable[..., None]] = {
-            "/breather/ping": self._ping,
-            "/breather/text/piece": self._text_piece,
-            "/breather/text/end": self._text_end,
-            "/breather/text/forget": self._text_forget,
-            "/breather/group": self._group,
-        }
-        for address, handler in routes.items():
-            self.dispatcher.map(address, self._guarded(address, handler), needs_reply_address=True)
-        self.dispatcher.set_default_handler(self._unknown, needs_reply_address=True)
-        self.server = _Server((host, port), self.dispatcher)
-        self.host, self.port = self.server.server_address[:2]
+        self.inbox = inbox
+        self.store = TextStore(max_held_bytes, on_release=self._release_text)
+        self.socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        with contextlib.suppress(OSError):
+            self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
+        try:
+            self.socket.bind((host, port))
+        except OSError:
+            self.socket.close()
+            raise
+        address: tuple[str, int] = self.socket.getsockname()
+        self.host, self.port = address
+        self.requests: queue.Queue[tuple[bytes, tuple[str, int]] | None] = queue.Queue(MAX_QUEUED_REQUESTS)
         self.pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="breather-group")
+        self._group_slots = threading.BoundedSemaphore(MAX_PENDING_GROUPS)
+        self._refusing = False  # refusing groups as busy: logged once per burst
+        self._dropped = 0  # datagrams dropped since the request queue was last free
         self._stopping = threading.Event()
 
     # --- replies -------------------------------------------------------------------------
-    def _send(self, to: tuple[str, int], address: str, *args: Any) -> None:
-        builder = OscMessageBuilder(address)
-        for value in args:
-            kind = "i" if isinstance(value, int) else "f" if isinstance(value, float) else "s"
-            builder.add_arg(value, kind)
+    def _send(self, to: tuple[str, int], reply: Message) -> None:
         try:
-            self.server.socket.sendto(builder.build().dgram, to)
+            self.socket.sendto(reply.to_message().dgram, to)
         except OSError as error:
             log.warning("could not reply to %s: %s", to, error)
 
-    def _error(self, to: tuple[str, int], request_id: int, code: str, message: str) -> None:
-        self._send(to, "/breather/error", request_id, code, message)
+    # --- the receiving thread ------------------------------------------------------------
+    def _read_datagrams(self) -> None:
+        while not self._stopping.is_set():
+            batch = [self.socket.recvfrom(MAX_DATAGRAM)]
+            with contextlib.suppress(BlockingIOError):
+                while len(batch) < READ_BATCH:
+                    batch.append(self.socket.recvfrom(MAX_DATAGRAM, socket.MSG_DONTWAIT))
+            for data, sender in batch:
+                if data.startswith(_PING_PREFIX):
+                    self._handle_datagram(data, sender)
+                else:
+                    self._queue_datagram(data, sender)
 
-    @staticmethod
-    def _reply_address(sender: tuple[str, int], reply_port: int) -> tuple[str, int]:
-        if reply_port == 0:
-            return sender
-        if not 0 < reply_port < 65536:
-            raise RequestError("bad-request", f"reply port {reply_port} is not 0 or 1..65535")
-        return (sender[0], reply_port)
-
-    def _guarded(self, address: str, handler: Callable[..., None]) -> Callable[..., None]:
-        def run(sender: tuple[str, int], _address: str, *args: Any) -> None:
-            request_id = args[0] if args and isinstance(args[0], int) and not isinstance(args[0], bool) else -1
-            to = sender
-            try:
-                if len(args) < 2 or request_id == -1 or not isinstance(args[1], int):
-                    raise RequestError("bad-request", f"{address} takes an int request id and an int reply port first")
-                to = self._reply_address(sender, args[1])
-                handler(to, request_id, args[2:])
-            except (RequestError, TextError) as error:
-                self._error(to, request_id, error.code, f"{address}: {error}")
-            except Exception as error:  # noqa: BLE001 - the service stays up, whatever the request
-                log.exception("%s failed", address)
-                self._error(to, request_id, "internal", f"{address}: {error}")
-        return run
-
-    def _unknown(self, sender: tuple[str, int], address: str, *args: Any) -> None:
-        request_id = args[0] if args and isinstance(args[0], int) and not isinstance(args[0], bool) else -1
-        to = sender
-        if len(args) > 1 and isinstance(args[1], int) and not isinstance(args[1], bool) and 0 <= args[1] < 65536:
-            to = self._reply_address(sender, args[1])
-        self._error(to, request_id, "unknown-address", f"no such address: {address[:200]}")
-
-    # --- requests ------------------------------------------------------------------------
-    def _ping(self, to: tuple[str, int], request_id: int, args: tuple[Any, ...]) -> None:
-        _arguments(args, "", "")
-        self._send(to, "/breather/pong", request_id, __version__, os.getpid())
-
-    def _text_piece(self, to: tuple[str, int], request_id: int, args: tuple[Any, ...]) -> None:
-        text_id, offset, piece = _arguments(args, "sib", "textId offset bytes")
-        self.store.add_piece(text_id, offset, piece)
-
-    def _text_end(self, to: tuple[str, int], request_id: int, args: tuple[Any, ...]) -> None:
-        text_id, length, expected = _arguments(args, "sis", "textId length checksum")
-        held = self.store.finish(text_id, length, expected)
-        self._send(to, "/breather/text/ok", request_id, text_id, len(held.data), expected.lower())
-
-    def _text_forget(self, to: tuple[str, int], request_id: int, args: tuple[Any, ...]) -> None:
-        (text_id,) = _arguments(args, "s", "textId")
-        held = self.store.forget(text_id)
-        self._send(to, "/breather/text/forgotten", request_id, text_id, 1 if held else 0)
-
-    def _group(self, to: tuple[str, int], request_id: int, args: tuple[Any, ...]) -> None:
-        (text_id, offset, length_utterance, urgency_limit, markers, lang, rate, volume, voice) = _arguments(
-            args, "siffssffs",
-            "textId offset lengthUtterance urgencyLimit markers lang rate volume voice")
+    def _queue_datagram(self, data: bytes, sender: tuple[str, int]) -> None:
         try:
-            check_budget(length_utterance, urgency_limit)
-            marker_list = parse_markers(markers or None)
-            check_language(lang or "en")
-            settings = VoiceSettings(rate, volume, voice)
+            self.requests.put_nowait((data, sender))
+        except queue.Full:
+            if self._dropped == 0:
+                log.warning("%d requests are queued: dropping more", MAX_QUEUED_REQUESTS)
+            self._dropped += 1
+            return
+        if self._dropped:
+            log.warning("dropped %d requests while the queue was full", self._dropped)
+            self._dropped = 0
+
+    # --- the request thread --------------------------------------------------------------
+    def _handle_requests(self) -> None:
+        while (item := self.requests.get()) is not None:
+            self._handle_datagram(*item)
+
+    def _handle_datagram(self, data: bytes, sender: tuple[str, int]) -> None:
+        try:
+            messages = [timed.message for timed in OscPacket(data).messages]
+        except Exception as error:  # noqa: BLE001 - not OSC, or broken: dropped
+            log.debug("dropped a datagram from %s: %s", sender, error)
+            return
+        for message in messages:
+            self._receive(sender, message.address, tuple(message.params))
+
+    def _receive(self, sender: tuple[str, int], address: str, args: tuple[Any, ...]) -> None:
+        to = _reply_target(sender, args)
+        try:
+            self._handle(to, parse_request(address, args))
+        except RequestError as error:
+            where = f"{address}: " if address in REQUESTS else ""
+            self._send(to, ErrorReply(_request_id(args), error.code, f"{where}{error}"))
+        except Exception as error:  # noqa: BLE001 - the service stays up, whatever the request
+            log.exception("%s failed", address)
+            self._send(to, ErrorReply(_request_id(args), ErrorCode.INTERNAL, f"{address}: {error}"))
+
+    def _handle(self, to: tuple[str, int], request: Request) -> None:
+        match request:
+            case Ping():
+                self._send(to, Pong(request.id, __version__, os.getpid(), self.inbox.path, MAX_TEXT_BYTES))
+            case TextLoad():
+                data = self.inbox.take(request.file, request.length)  # the file is gone after this
+                check_text_id(request.text_id)
+                self.store.put(request.text_id, HeldText.from_bytes(data))
+                self._send(to, TextOk(request.id, request.text_id, len(data)))
+            case TextForget():
+                held = self.store.forget(request.text_id)
+                self._send(to, TextForgotten(request.id, request.text_id, 1 if held else 0))
+            case GroupRequest():
+                self._queue_group(to, request)
+
+    def _queue_group(self, to: tuple[str, int], request: GroupRequest) -> None:
+        try:
+            check_budget(request.length_utterance, request.urgency_limit)
+            markers = parse_markers(request.markers or None)
+            check_language(request.lang or "en")
+            settings = VoiceSettings(request.rate, request.volume, request.voice)
             settings.check()
         except ValueError as error:
-            raise RequestError("bad-request", str(error)) from None
-        if length_utterance > MAX_SYLLABLES:
-            raise RequestError("bad-request", f"lengthUtterance {length_utterance:g} is over {MAX_SYLLABLES}")
-        held = self.store.get(text_id)  # in order: a text ended before this request is here
-        self.pool.submit(self._guarded_group, to, request_id, text_id, held, offset,
-                         length_utterance, urgency_limit, marker_list, lang or "en", settings)
-
-    def _guarded_group(self, to: tuple[str, int], request_id: int, text_id: str, *rest: Any) -> None:
+            raise RequestError(ErrorCode.BAD_REQUEST, str(error)) from None
+        if request.length_utterance > MAX_SYLLABLES:
+            raise RequestError(ErrorCode.BAD_REQUEST,
+                               f"lengthUtterance {request.length_utterance:g} is over {MAX_SYLLABLES}")
+        held = self.store.get(request.text_id)  # in order: a text loaded before this request is here
+        if not self._group_slots.acquire(blocking=False):
+            if not self._refusing:
+                log.warning("%d groups are pending: refusing more as busy", MAX_PENDING_GROUPS)
+                self._refusing = True
+            raise RequestError(ErrorCode.BUSY, f"{MAX_PENDING_GROUPS} groups are pending already: "
+                               "ask again when one has come back")
+        self._refusing = False
         try:
-            self._answer_group(to, request_id, text_id, *rest)
-        except TextError as error:
-            self._error(to, request_id, error.code, f"/breather/group: {error}")
-        except Exception as error:  # noqa: BLE001
-            log.exception("/breather/group failed")
-            self._error(to, request_id, "internal", f"/breather/group: {error}")
+            self.pool.submit(self._answer_group, to, request, held, markers, settings)
+        except RuntimeError:  # the pool is shutting down
+            self._group_slots.release()
+            raise
 
-    def _answer_group(self, to, request_id, text_id, held, offset, length_utterance, urgency_limit,
-                      markers, lang, settings) -> None:
-        group, start, end = held.group_at(offset, length_utterance, urgency_limit, markers, lang)
-        rendered = self.renderer.render(group.spoken, group.syllables, settings)
-        self._send(to, "/breather/group/reply", request_id, text_id, rendered.status, start, end,
-                   group.syllables, group.brk, group.spoken, rendered.path, float(rendered.duration),
-                   float(rendered.speech_start), float(rendered.speech_end), rendered.message)
+    def _release_text(self, text_id: str) -> None:
+        """A text left the store: its renders may be evicted again (on a worker: it takes time)."""
+        if self.renderer.cache.unpin(text_id):
+            with contextlib.suppress(RuntimeError):  # shutting down: nothing to keep tidy
+                self.pool.submit(self.renderer.cache.evict)
+
+    # --- groups, on the workers ----------------------------------------------------------
+    def _answer_group(self, to: tuple[str, int], request: GroupRequest, held: HeldText,
+                      markers: tuple[str, ...], settings: VoiceSettings) -> None:
+        reply: Message
+        try:
+            reply = self._group_reply(request, held, markers, settings)
+        except RequestError as error:
+            reply = ErrorReply(request.id, error.code, f"{request.ADDRESS}: {error}")
+        except Exception as error:  # noqa: BLE001
+            log.exception("%s failed", request.ADDRESS)
+            reply = ErrorReply(request.id, ErrorCode.INTERNAL, f"{request.ADDRESS}: {error}")
+        finally:
+            self._group_slots.release()
+        self._send(to, reply)
+
+    def _group_reply(self, request: GroupRequest, held: HeldText, markers: tuple[str, ...],
+                     settings: VoiceSettings) -> GroupReply:
+        group, start, end = self.store.group_at(held, request.offset, request.length_utterance,
+                                                request.urgency_limit, markers, request.lang or "en")
+        rendered = self.renderer.render(group.spoken, group.syllables, settings, pin=request.text_id)
+        return GroupReply(request.id, request.text_id, rendered.status, start, end, group.syllables, group.brk,
+                          group.spoken, rendered.path, float(rendered.duration), float(rendered.speech_start),
+                          float(rendered.speech_end), rendered.message)
 
     # --- life ----------------------------------------------------------------------------
     def serve_forever(self) -> None:
+        """Read requests on this thread, handle them on another, until ``stop``."""
+        # The receiving thread needs the interpreter's lock at once when a datagram comes:
+        # other threads hand it over after 1 ms, not Python's default 5 ms.
+        sys.setswitchinterval(0.001)
+        handler = threading.Thread(target=self._handle_requests, name="breather-requests")
+        handler.start()
         try:
-            self.server.serve_forever(poll_interval=0.2)
+            self._read_datagrams()
         finally:
-            self.pool.shutdown(wait=False, cancel_futures=True)
-            self.server.server_close()
-            self.renderer.pool.close()
+            self.requests.put(None)
+            handler.join()
+            self.close()
+
+    def close(self) -> None:
+        """Free the socket, the workers, the TTS processes and the inbox."""
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        self.socket.close()
+        self.renderer.close()
+        self.inbox.close()
 
     def stop(self) -> None:
+        """Make ``serve_forever`` return; from any thread or a signal handler."""
         if not self._stopping.is_set():
             self._stopping.set()
-            threading.Thread(target=self.server.shutdown, daemon=True).start()
+            with contextlib.suppress(OSError):  # wake the receiving thread with an empty datagram
+                self.socket.sendto(b"", (self.host, self.port))
 
     def stop_on_signals(self) -> None:
         for sig in (signal.SIGTERM, signal.SIGINT):
@@ -240,3 +299,4 @@ def _alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
