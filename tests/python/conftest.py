@@ -16,19 +16,21 @@ BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "b
 
 
 class Sidecar:
-    """``breather serve`` with its cache (and inbox) in ``cache``."""
+    """``breather serve`` with its cache (and inbox) in ``cache`` and its log beside it."""
 
     proc: subprocess.Popen[str]  # set by start
 
     def __init__(self, cache: Path, *extra: str, env: dict[str, str] | None = None):
         self.cache = cache
-        self.args = [BREATHER, "serve", "--port", "0", "--cache", str(cache), *extra]
+        self.log = cache.parent / "sidecar.log"
+        self.args = [BREATHER, "serve", "--port", "0", "--cache", str(cache), "--log-file", str(self.log), *extra]
         self.env = {**os.environ, "PYTHONPATH": str(HERE), **(env or {})}
         self.running = False
         self.port = 0
 
-    def start(self) -> Sidecar:
-        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=self.env, text=True)
+    def start(self, pass_fds: tuple[int, ...] = ()) -> Sidecar:
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=self.env, text=True,
+                                     pass_fds=pass_fds)
         self.running = True
         assert self.proc.stdout is not None and self.proc.stderr is not None
         line = self.proc.stdout.readline()
@@ -60,8 +62,9 @@ class Sidecar:
 def sidecar_factory(tmp_path):
     started: list[Sidecar] = []
 
-    def make(*extra: str, cache: Path | None = None, env: dict[str, str] | None = None) -> Sidecar:
-        car = Sidecar(cache or tmp_path / "cache", *extra, env=env).start()
+    def make(*extra: str, cache: Path | None = None, env: dict[str, str] | None = None,
+             pass_fds: tuple[int, ...] = ()) -> Sidecar:
+        car = Sidecar(cache or tmp_path / "cache", *extra, env=env).start(pass_fds)
         started.append(car)
         return car
 

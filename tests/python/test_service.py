@@ -31,6 +31,7 @@ from breather.protocol import (
     TextOk,
 )
 from breather.service import MAX_PENDING_GROUPS
+from conftest import Sidecar
 from oscclient import OscClient, expect, group_reply, message
 
 PROSE = (Path(__file__).parent / "data" / "prose.txt").read_text()
@@ -470,6 +471,7 @@ def test_an_engine_that_cannot_start_gives_estimates(sidecar_factory):
     assert reply.status == "estimated" and "libespeak-ng" in reply.message
     assert 1.0 < reply.duration < 5.0
     assert client.ping()
+    assert "libespeak-ng" in car.log.read_text(), "the log says why"
     client.close()
 
 
@@ -503,3 +505,44 @@ def test_serve_refuses_a_busy_port(sidecar_factory, tmp_path):
                             capture_output=True, text=True, timeout=30, check=False)
     assert result.returncode == 2 and "cannot listen" in result.stderr and result.stdout == ""
 
+
+def test_inherited_sockets_are_closed(sidecar_factory):
+    """sclang starts the sidecar holding its UDP port: the sidecar must not keep a copy."""
+    inherited = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    inherited.bind(("127.0.0.1", 0))
+    inode = os.fstat(inherited.fileno()).st_ino
+    car = sidecar_factory(pass_fds=(inherited.fileno(),))
+    links = []
+    for fd in os.listdir(f"/proc/{car.proc.pid}/fd"):
+        try:
+            links.append(os.readlink(f"/proc/{car.proc.pid}/fd/{fd}"))
+        except FileNotFoundError:
+            continue
+    assert f"socket:[{inode}]" not in links, "the inherited socket is closed"
+    assert OscClient(car.port).ping()
+    inherited.close()
+
+
+def test_the_log_is_private_takes_stderr_and_records_a_crash(sidecar_factory):
+    car = sidecar_factory()
+    assert OscClient(car.port).ping()
+    assert stat.S_IMODE(car.log.stat().st_mode) == 0o600
+    assert f"serving on 127.0.0.1:{car.port}" in car.log.read_text()
+    assert Path(os.readlink(f"/proc/{car.proc.pid}/fd/2")) == car.log.resolve(), "stderr goes to the log"
+    car.proc.send_signal(signal.SIGSEGV)
+    car.proc.wait(timeout=10)
+    assert "Fatal Python error" in car.log.read_text(), "a crash leaves its traceback in the log"
+
+
+def test_the_default_log_is_in_the_users_state_folder(tmp_path):
+    car = Sidecar(tmp_path / "cache", env={"XDG_STATE_HOME": str(tmp_path / "state")})
+    at = car.args.index("--log-file")
+    del car.args[at:at + 2]
+    car.start()
+    try:
+        log = tmp_path / "state" / "breather" / f"sidecar-{car.port}.log"
+        assert log.exists() and "serving on" in log.read_text()
+        assert stat.S_IMODE(log.stat().st_mode) == 0o600
+        assert stat.S_IMODE(log.parent.stat().st_mode) == 0o700
+    finally:
+        assert car.stop() == 0

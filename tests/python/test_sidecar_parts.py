@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import stat
+import subprocess
 import sys
 import threading
 import time
@@ -219,6 +220,26 @@ def test_pinned_renders_are_not_evicted_until_released(tmp_path):
 def test_the_default_cache_is_in_the_users_cache_folder(monkeypatch, tmp_path):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert default_cache_dir() == tmp_path / "xdg" / "breather" / "renders"
+
+
+def test_the_sidecar_log_is_rotated_private_and_keeps_taking_stderr(tmp_path):
+    """In a process of its own: the log takes over that process's stderr."""
+    script = f"""
+import logging, sys
+import breather.service as service
+service.LOG_BYTES = 2000
+service.start_log(__import__("pathlib").Path({str(tmp_path / "logs" / "s.log")!r}), private_folder=True)
+for i in range(100):
+    logging.getLogger("t").info("line %d of the log, long enough to fill it soon", i)
+print("written to stderr after the rollovers", file=sys.stderr, flush=True)
+"""
+    subprocess.run([sys.executable, "-c", script], check=True, timeout=60)
+    folder = tmp_path / "logs"
+    assert sorted(p.name for p in folder.iterdir()) == ["s.log", "s.log.1", "s.log.2", "s.log.3"]
+    assert stat.S_IMODE(folder.stat().st_mode) == 0o700
+    assert all(stat.S_IMODE(p.stat().st_mode) == 0o600 for p in folder.iterdir())
+    assert "written to stderr after the rollovers" in (folder / "s.log").read_text()
+    assert "line 99 " in (folder / "s.log").read_text()
 
 
 def test_voice_settings_are_checked():

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Callable, NoReturn, Sequence
 
 from breather import __version__, cache, groups, speech, syllables, takes, tts
-from breather.service import SidecarService
+from breather.service import SidecarService, close_inherited_sockets, default_log_path, start_log
 from breather.texts import Inbox
 
 
@@ -102,6 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--tts-workers", type=_count, default=2, metavar="N", help="TTS processes (default 2)")
     serve.add_argument("--inbox", default=None, metavar="DIR",
                        help="the private folder clients put texts into (default: the cache's inbox/)")
+    serve.add_argument("--log-file", default=None, metavar="PATH",
+                       help="the sidecar's log, rotated (default: sidecar-PORT.log in the user's state folder)")
     _cache_options(serve)
 
     render = commands.add_parser("render", help="render texts offline (NRT), four files for each")
@@ -219,6 +221,7 @@ def _run_measure(args: argparse.Namespace) -> str:
 
 
 def _run_serve(args: argparse.Namespace) -> str:
+    close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
     renderer = _renderer(args, workers=args.tts_workers)
     inbox_dir = Path(args.inbox) if args.inbox else renderer.cache.directory / "inbox"
     try:
@@ -232,14 +235,25 @@ def _run_serve(args: argparse.Namespace) -> str:
         renderer.close()
         inbox.close()
         raise UsageError(f"cannot listen on {args.host}:{args.port}: {error.strerror or error}") from None
+    log_path = Path(args.log_file) if args.log_file else default_log_path(service.port)
+    if renderer.start_error:
+        print(f"breather: warning: {renderer.start_error}; groups get estimated durations", file=sys.stderr)
+    try:
+        start_log(log_path, private_folder=args.log_file is None)
+    except OSError as error:
+        service.close()
+        raise UsageError(f"cannot write the log {log_path}: {error.strerror or error}") from None
+    log = logging.getLogger("breather.serve")
+    log.info("breather %s serving on %s:%d (pid %d), inbox %s, log %s", __version__, service.host, service.port,
+             os.getpid(), inbox.path, log_path)
+    if renderer.start_error:
+        log.warning("%s; groups get estimated durations", renderer.start_error)
     service.stop_on_signals()
     threading.Thread(target=syllables.count_word, args=("warm",), daemon=True).start()  # load the dictionary now
     if args.parent_pid is not None:
         service.stop_when_parent_exits(args.parent_pid)
-    if renderer.start_error:
-        print(f"breather: warning: {renderer.start_error}; groups get estimated durations", file=sys.stderr)
     try:
-        print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()})", flush=True)
+        print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()}, log {log_path})", flush=True)
     except BrokenPipeError:  # nobody reads our output; serve all the same
         sys.stdout = open(os.devnull, "w")
     service.serve_forever()

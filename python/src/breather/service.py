@@ -18,21 +18,30 @@ anything else gets ``/breather/error``; addresses are matched exactly, never as 
 The service keeps no state that SuperCollider cannot rebuild: the texts are SuperCollider's,
 the renders are in the cache. The files rendered for a text stay pinned in the cache until
 the text leaves the store.
+
+Also here, for ``breather serve``: the sidecar's own rotated log, which takes its stderr,
+and the closing of sockets inherited from the process that started it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import faulthandler
+import io
 import logging
+import logging.handlers
 import os
 import queue
 import signal
 import socket
+import stat
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from typing import Any
 
+import platformdirs
 from pythonosc.osc_packet import OscPacket
 
 from breather import __version__
@@ -77,6 +86,8 @@ RECEIVE_BUFFER = 4 * 1024 * 1024  # the kernel's buffer, beyond its small defaul
 # the interpreter's lock): under a flood, one wake-up per burst, not one per datagram.
 READ_BATCH = 256
 _PING_PREFIX = Ping.ADDRESS.encode() + b"\0"  # an OSC message to /breather/ping starts so
+LOG_BYTES = 1024 * 1024  # one log file; three old ones are kept
+LOG_BACKUPS = 3
 
 
 def _request_id(args: tuple[Any, ...]) -> int:
@@ -300,3 +311,69 @@ def _alive(pid: int) -> bool:
         return True
     return True
 
+
+# --- the process around the service (breather serve) -----------------------------------
+def close_inherited_sockets() -> list[int]:
+    """Close every socket this process inherited, and say which descriptors they were.
+
+    sclang starts the sidecar while it holds its own UDP port (57120 on 0.0.0.0): a copy of
+    that socket in the sidecar would keep the port bound after sclang quits. Call this first,
+    before the process opens sockets of its own.
+    """
+    try:
+        descriptors = [int(name) for name in os.listdir("/proc/self/fd")]
+    except FileNotFoundError:  # no /proc: try the usual range
+        descriptors = list(range(3, 1024))
+    closed = []
+    for fd in descriptors:
+        if fd < 3:
+            continue
+        try:
+            if stat.S_ISSOCK(os.fstat(fd).st_mode):
+                os.close(fd)
+                closed.append(fd)
+        except OSError:  # not open (the listing's own descriptor is closed by now)
+            continue
+    return closed
+
+
+def default_log_path(port: int) -> Path:
+    return Path(platformdirs.user_state_dir("breather")) / f"sidecar-{port}.log"
+
+
+class _PrivateRotatingLog(logging.handlers.RotatingFileHandler):
+    """A rotated log, mode 0600, whose current file also receives the process's stderr.
+
+    With stderr in the log, what the logging module never sees (an uncaught exception, a
+    fatal error's traceback from faulthandler, a TTS process's complaint) is kept too.
+    """
+
+    def _open(self) -> io.TextIOWrapper:
+        fd = os.open(self.baseFilename, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_CLOEXEC, 0o600)
+        os.fchmod(fd, 0o600)
+        return open(fd, "a", encoding=self.encoding, errors=self.errors)
+
+    def take_stderr(self) -> None:
+        if self.stream is not None:
+            sys.stderr.flush()
+            os.dup2(self.stream.fileno(), 2)
+
+    def doRollover(self) -> None:  # noqa: N802 - logging's name
+        super().doRollover()
+        self.take_stderr()
+
+
+def start_log(path: Path, private_folder: bool) -> None:
+    """Log to a rotated file at INFO, and send stderr there; ``private_folder``: make its folder 0700."""
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    if private_folder:
+        os.chmod(path.parent, 0o700)
+    handler = _PrivateRotatingLog(path, maxBytes=LOG_BYTES, backupCount=LOG_BACKUPS, encoding="utf-8")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    root = logging.getLogger()
+    for old in root.handlers[:]:  # the command line's stderr handler: stderr is the log now
+        root.removeHandler(old)
+    root.addHandler(handler)
+    root.setLevel(logging.INFO)
+    handler.take_stderr()
+    faulthandler.enable(file=sys.stderr)
