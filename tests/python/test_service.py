@@ -506,6 +506,17 @@ def test_serve_refuses_a_busy_port(sidecar_factory, tmp_path):
     assert result.returncode == 2 and "cannot listen" in result.stderr and result.stdout == ""
 
 
+def test_serve_takes_an_inbox_folder_and_refuses_a_shared_one(sidecar_factory, tmp_path):
+    car = sidecar_factory("--inbox", str(tmp_path / "mine"))
+    assert OscClient(car.port).inbox() == (tmp_path / "mine").resolve()
+    shared = tmp_path / "shared"
+    shared.mkdir(mode=0o755)
+    shared.chmod(0o755)
+    result = subprocess.run([car.args[0], "serve", "--port", "0", "--cache", str(tmp_path / "c2"), "--inbox",
+                             str(shared)], capture_output=True, text=True, timeout=30, check=False)
+    assert result.returncode == 2 and "cannot use inbox" in result.stderr and "0700" in result.stderr
+
+
 def test_inherited_sockets_are_closed(sidecar_factory):
     """sclang starts the sidecar holding its UDP port: the sidecar must not keep a copy."""
     inherited = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)

@@ -171,7 +171,6 @@ def test_a_built_index_is_counted_as_it_really_takes():
 
 def test_the_inbox_is_private_and_takes_files_once(tmp_path):
     folder = tmp_path / "inbox"
-    folder.mkdir(mode=0o755)
     inbox = Inbox(folder)
     try:
         assert stat.S_IMODE(os.stat(folder).st_mode) == 0o700 and inbox.path == str(folder.resolve())
@@ -189,8 +188,17 @@ def test_the_inbox_is_private_and_takes_files_once(tmp_path):
         inbox.close()
 
 
-def test_an_inbox_that_is_a_link_is_refused(tmp_path):
-    (tmp_path / "real").mkdir()
+def test_an_inbox_others_may_enter_is_refused_and_left_alone(tmp_path):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o755)
+    with pytest.raises(PermissionError, match="mode 0700"):
+        Inbox(shared)
+    assert stat.S_IMODE(shared.stat().st_mode) == 0o755
+
+
+def test_an_inbox_given_as_a_link_is_its_folder(tmp_path):
+    (tmp_path / "real").mkdir(mode=0o700)
     (tmp_path / "link").symlink_to(tmp_path / "real")
     inbox = Inbox(tmp_path / "link")  # a link given as the folder is resolved first
     assert inbox.path == str((tmp_path / "real").resolve())

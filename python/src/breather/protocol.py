@@ -7,9 +7,9 @@ keyword: ``break_`` is ``break``) and its OSC type follows from its annotation
 (``OSC_TYPES``), so each argument list is written exactly once. ``from_args`` checks an
 argument list's count and types and raises ``RequestError``; ``to_message`` builds the
 datagram. ``service`` and the tests build and parse every message through these classes;
-``describe()`` gives the whole protocol as plain data, which ``tests/python/test_protocol.py``
-compares with PROTOCOL.md's tables and the SuperCollider side (``BreatherProtocol.sc``)
-with its own definition.
+``describe()`` gives the whole protocol as plain data: ``tests/python/test_protocol.py``
+compares it with PROTOCOL.md's tables, and the SuperCollider side's own single definition
+(``BreatherProtocol.sc``) is compared with it too.
 
 Also here: the breathing states the mirror sends (its 7th value) and the model constants
 that both sides use (the urgency rule, the default syllable budget, the speech estimate).

@@ -60,7 +60,11 @@ def check_file_name(name: str) -> None:
 
 
 class Inbox:
-    """The private folder texts are handed over in; its path goes to clients in the pong."""
+    """The private folder texts are handed over in; its path goes to clients in the pong.
+
+    It is made with mode 0700 when missing; a folder that exists must have that mode and
+    belong to the user already.
+    """
 
     def __init__(self, directory: str | Path):
         path = Path(directory).resolve()
@@ -69,10 +73,9 @@ class Inbox:
         # afterwards cannot make the service read from anywhere else.
         self.fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC)
         info = os.fstat(self.fd)
-        if info.st_uid != os.getuid():
-            os.close(self.fd)
-            raise PermissionError(f"inbox {path} belongs to another user")
-        os.fchmod(self.fd, 0o700)
+        if info.st_uid != os.getuid() or stat.S_IMODE(info.st_mode) != 0o700:
+            os.close(self.fd)  # a folder others may enter or write to is refused, not changed
+            raise PermissionError(f"inbox {path} must be a folder of mode 0700 owned by you")
         self.path = str(path)
 
     def close(self) -> None:
