@@ -51,7 +51,7 @@ def main(wanted: int = 240) -> None:
             client.close()
             car.stop()
     latencies.sort()
-    p99 = latencies[min(len(latencies) - 1, int(round(0.99 * (len(latencies) - 1))))]
+    p99 = latencies[min(len(latencies) - 1, round(0.99 * (len(latencies) - 1)))]
     print(f"groups of 10-20 syllables: {len(latencies)} (statuses: {', '.join(sorted(statuses))}), cold cache")
     print(f"median {statistics.median(latencies) * 1000:.1f} ms, p99 {p99 * 1000:.1f} ms (goal: p99 < 25 ms)")
     print(f"p99 / default lengthInspiration ({DEFAULT_LENGTH_INSPIRATION} s): {p99 / DEFAULT_LENGTH_INSPIRATION:.3f}")

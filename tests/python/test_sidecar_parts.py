@@ -71,7 +71,7 @@ def test_cache_refuses_keys_that_are_not_hashes(tmp_path):
 
 
 def test_render_keys_depend_on_every_field():
-    base = dict(text="hi", rate=175.0, volume=1.0, voice="", engine="e")
+    base = {"text": "hi", "rate": 175.0, "volume": 1.0, "voice": "", "engine": "e"}
     keys = {render_key(**base)} | {render_key(**{**base, k: v}) for k, v in
                                    [("text", "ho"), ("rate", 176.0), ("volume", 0.5), ("voice", "x"), ("engine", "f")]}
     assert len(keys) == 6

@@ -358,7 +358,7 @@ class _PrivateRotatingLog(logging.handlers.RotatingFileHandler):
             sys.stderr.flush()
             os.dup2(self.stream.fileno(), 2)
 
-    def doRollover(self) -> None:  # noqa: N802 - logging's name
+    def doRollover(self) -> None:  # logging's name for it
         super().doRollover()
         self.take_stderr()
 
