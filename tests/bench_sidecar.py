@@ -20,8 +20,9 @@ from pathlib import Path
 HERE = Path(__file__).parent / "python"
 sys.path.insert(0, str(HERE))
 
+from breather.protocol import TextOk  # noqa: E402
 from conftest import Sidecar  # noqa: E402
-from oscclient import OscClient, group_fields  # noqa: E402
+from oscclient import OscClient, expect, group_reply  # noqa: E402
 
 DEFAULT_LENGTH_INSPIRATION = 0.6
 PROSE = (HERE / "data" / "prose.txt").read_text()
@@ -35,21 +36,22 @@ def main(wanted: int = 240) -> None:
         car = Sidecar(Path(cache) / "renders").start()
         client = OscClient(car.port)
         try:
-            assert client.send_text("bench", data).address == "/breather/text/ok"
-            latencies, offset, statuses = [], 0, set()
+            expect(TextOk, client.load_text("bench", data))
+            latencies: list[float] = []
+            offset, statuses = 0, set()
             while offset < len(data) and len(latencies) < wanted:
                 started = time.perf_counter()
-                reply = group_fields(client.group("bench", offset, 14, 28))
+                reply = group_reply(client.group("bench", offset, 14, 28))
                 elapsed = time.perf_counter() - started
-                statuses.add(reply["status"])
-                if 10 <= reply["syllables"] <= 20:
+                statuses.add(reply.status)
+                if 10 <= reply.syllables <= 20:
                     latencies.append(elapsed)
-                offset = reply["end"]
+                offset = reply.end
         finally:
             client.close()
             car.stop()
     latencies.sort()
-    p99 = latencies[min(len(latencies) - 1, int(round(0.99 * (len(latencies) - 1))))]
+    p99 = latencies[min(len(latencies) - 1, round(0.99 * (len(latencies) - 1)))]
     print(f"groups of 10-20 syllables: {len(latencies)} (statuses: {', '.join(sorted(statuses))}), cold cache")
     print(f"median {statistics.median(latencies) * 1000:.1f} ms, p99 {p99 * 1000:.1f} ms (goal: p99 < 25 ms)")
     print(f"p99 / default lengthInspiration ({DEFAULT_LENGTH_INSPIRATION} s): {p99 / DEFAULT_LENGTH_INSPIRATION:.3f}")
