@@ -20,9 +20,10 @@ from pathlib import Path
 HERE = Path(__file__).parent / "python"
 sys.path.insert(0, str(HERE))
 
-from breather.protocol import TextOk  # noqa: E402
 from conftest import Sidecar  # noqa: E402
 from oscclient import OscClient, expect, group_reply  # noqa: E402
+
+from breather.protocol import TextOk  # noqa: E402
 
 DEFAULT_LENGTH_INSPIRATION = 0.6
 PROSE = (HERE / "data" / "prose.txt").read_text()

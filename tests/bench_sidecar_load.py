@@ -23,9 +23,10 @@ from pathlib import Path
 HERE = Path(__file__).parent / "python"
 sys.path.insert(0, str(HERE))
 
-from breather.protocol import ErrorReply, GroupReply, GroupRequest, Ping, TextOk  # noqa: E402
 from conftest import Sidecar  # noqa: E402
 from oscclient import OscClient, expect  # noqa: E402
+
+from breather.protocol import ErrorReply, GroupReply, GroupRequest, Ping, TextOk  # noqa: E402
 
 PING_EVERY = 0.05  # seconds
 WORDS = 20_000  # one-word groups in the text, so that no two requests ask for the same render

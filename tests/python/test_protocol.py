@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 import pytest
+from oscclient import message
 from pythonosc.osc_message import OscMessage
 
 from breather import protocol, service, texts
@@ -21,7 +22,6 @@ from breather.protocol import (
     TextLoad,
     parse_request,
 )
-from oscclient import message
 
 PROTOCOL_MD = Path(__file__).parents[2] / "python" / "PROTOCOL.md"
 

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 import soundfile
+from conftest import Sidecar
+from oscclient import OscClient, expect, group_reply, message
 from pythonosc.osc_bundle_builder import OscBundleBuilder
 from pythonosc.osc_message import OscMessage
 
@@ -31,8 +33,6 @@ from breather.protocol import (
     TextOk,
 )
 from breather.service import MAX_PENDING_GROUPS
-from conftest import Sidecar
-from oscclient import OscClient, expect, group_reply, message
 
 PROSE = (Path(__file__).parent / "data" / "prose.txt").read_text()
 UNICODE_LINE = "Le café était naïve_ et très calme 😀. Übermäßig schön, sagte Zoë. "

@@ -184,16 +184,8 @@ Breather {
 
 	free {
 		if(this.freed) { ^this };
-		machine.reset;
-		params.removeDependant(this);
-		sidecar.removeDependant(this);
-		// After every bundle already on its way, so that none of them makes a node again.
-		ledger.free(machine.now + latency + BreatherStateMachine.freeMargin);
-		mirror.free;
-		rig.free(machine.delayFor(machine.now));
-		sidecar.release;
-		all.removeAt(this.class.prKey(server, name));
-		life.free;
+		life.free;  // first, so that the mirror's clients hear of it
+		this.lifeTearDown;
 	}
 
 	printOn { |stream| stream << "Breather(" << name.asCompileString << ")" }
@@ -244,6 +236,19 @@ Breather {
 	lifeChanged { |status|
 		mirror.sendEvent("status", [status, machine.now - (epoch ? machine.now)], 0);
 		this.changed(\status, status);
+	}
+
+	// Give back all that the character holds, once: from `free`, or when its start failed.
+	lifeTearDown {
+		machine.reset;
+		params.removeDependant(this);
+		sidecar.removeDependant(this);
+		// After every bundle already on its way, so that none of them makes a node again.
+		ledger.free(machine.now + latency + BreatherStateMachine.freeMargin);
+		mirror.free;
+		rig.free(machine.delayFor(machine.now));
+		sidecar.release;
+		all.removeAt(this.class.prKey(server, name));
 	}
 
 	update { |who, what ... args|

@@ -20,19 +20,19 @@ BreatherLifecycle {
 
 	ready { ^status == \running }
 
-	freed { ^status == \freed }
+	// Freed, or failed to start (and so freed): nothing more will happen to it.
+	freed { ^status == \freed or: { status == \failed } }
 
-	// Run `func` once the character is ready, or failed to start (at once, if it is ready).
+	// Run `func` once the character is ready, or failed to start (at once, if it is either).
 	whenReady { |func|
-		if(this.ready) { func.value(character) } { readyActions = readyActions.add(func) };
+		if(this.ready or: { this.freed }) { func.value(character) } { readyActions = readyActions.add(func) };
 	}
 
 	start { Routine { this.prStart }.play(SystemClock) }
 
 	free {
-		if(this.freed) { ^this };
 		this.prRemoveHooks;
-		this.prSet(\freed);
+		if(this.freed.not) { this.prSet(\freed) };
 	}
 
 	cmdPeriod { if(this.ready) { character.lifeCmdPeriod } }
@@ -80,8 +80,8 @@ BreatherLifecycle {
 	prFail { |why|
 		"Breather %: %".format(character.name, why).error;
 		failure = why;
-		character.free;
-		this.prSet(\failed);
+		this.prSet(\failed);  // while the mirror's clients can still be told
+		character.lifeTearDown;
 		this.prRunReadyActions;
 	}
 

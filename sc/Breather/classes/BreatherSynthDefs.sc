@@ -12,10 +12,11 @@ BreatherSynthDefs {
 
 	*all { ^defs ?? { defs = this.path.load } }
 
-	// Read the file again and add its SynthDefs to `server` (they reach every server when nil).
+	// Read the file again and add its SynthDefs to every running server; in a Routine, wait
+	// until `server` has them.
 	*load { |server|
 		defs = nil;
 		this.all.do { |def| def.add };
-		server !? { if(server.serverRunning) { server.sync } };
+		if(server.notNil and: { server.serverRunning } and: { thisThread.isKindOf(Routine) }) { server.sync };
 	}
 }
