@@ -133,9 +133,11 @@ def run_sclang(script: str, env: dict[str, str], work: Path, limit: float) -> st
                 proc.kill()
             raise
     output = stdout + stderr
-    failed = re.search(r"BREATHER-ERROR (.*)", output)
+    # "BREATHER-ERROR <status> <message>": the script's own word, as sclang's exit status is
+    # not always the one the script gave.
+    failed = re.search(r"BREATHER-ERROR ([12]) (.*)", output)
     if failed:
-        raise TakeError(failed.group(1).strip(), 2 if proc.returncode == 2 else 1)
+        raise TakeError(failed.group(2).strip(), int(failed.group(1)))
     if proc.returncode == 124:
         raise TakeError(f"sclang did not finish within {int(limit)} s")
     if "Library has not been compiled successfully" in output:

@@ -183,7 +183,14 @@ BreatherRender {
 			if(stems) { "float" } { "int16" }, nrt.options, "", length, { done = true; cond.signalAll });
 		cond.waitFor(3600, { done });
 		File.delete(dir +/+ "score.osc");
-		if(File.exists(this.framesPath).not) { failedToWrite = true; ^"the NRT render wrote nothing (is the disk full?)" };
+		// NRT says nothing when the disk fills: a file cut short shows it.
+		[this.framesPath -> framesBuf.numFrames,
+			(if(stems) { this.stemsPath } { this.takePath }) -> (length * sampleRate - blockSize)].do { |expected|
+			if(this.prFrames(expected.key) < expected.value) {
+				failedToWrite = true;
+				^"the NRT render could not write % whole (is the disk full?)".format(expected.key)
+			}
+		};
 		^this.prWrite("timeline.tsv", this.prTimelineText)
 			?? { this.prWrite("info.tsv", "frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate)) }
 	}
@@ -222,6 +229,15 @@ BreatherRender {
 			file !? { try { file.close } };
 			"cannot write % (is the disk full?): %".format(path, error.errorString.replace("ERROR: ", ""))
 		}
+	}
+
+	// How many frames a sound file holds: 0 when it is missing or cannot be read.
+	prFrames { |path|
+		var sf = SoundFile.openRead(path), frames;
+		if(sf.isNil) { ^0 };
+		frames = sf.numFrames;
+		sf.close;
+		^frames
 	}
 
 	prFileRate { |path|

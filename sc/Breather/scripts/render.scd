@@ -2,9 +2,11 @@
 // file $BREATHER_JOBS (lines of "text path<TAB>work folder") into its work folder
 // (take.wav or stems.wav, frames.wav, timeline.tsv), with the preset $BREATHER_PRESET and
 // the settings $BREATHER_SET ("name=value;name=value"), all in one session.
-// Prints "BREATHER-ERROR <message>" and exits 2 on bad input or a full disk, 1 when a render fails.
+// Prints "BREATHER-ERROR <status> <message>" and exits with that status: 2 on bad input or
+// a full disk, 1 when a render fails. The status is in the line too, since sclang does not
+// always pass its exit status on (after an NRT render it exits 0 whatever it was told).
 (
-var fail = { |message, code = 2| ("BREATHER-ERROR " ++ message).postln; code.exit };
+var fail = { |message, code = 2| "BREATHER-ERROR % %".format(code, message).postln; code.exit };
 Routine {
 	var jobs = File.readAllString("BREATHER_JOBS".getenv).split($\n).reject(_.isEmpty).collect { |line| line.split($\t) };
 	var preset = ("BREATHER_PRESET".getenv ? "neutral"), settings = ("BREATHER_SET".getenv ? "");
