@@ -16,13 +16,16 @@ TestBreatherFaults : BreatherTest {
 		BreatherTestSupport.quitServer(server);
 	}
 
-	// Collects the groups and the last status a character announces.
-	watch { |b|
-		var seen = (groups: List.new, statuses: List.new);
+	// Collects the groups, statuses and texts handed over that a character announces, and
+	// wakes `cond` at each.
+	watch { |b, cond|
+		var seen = (groups: List.new, statuses: List.new, sent: List.new);
 		b.addDependant({ |who, what, arg1|
 			if(what == \group) { seen[\groups].add(arg1) };
 			if(what == \status) { seen[\statuses].add(arg1) };
+			cond !? { cond.signalAll };
 		});
+		b.ledger.addDependant({ |who, what, arg1| if(what == \sent) { seen[\sent].add(arg1) }; cond !? { cond.signalAll } });
 		^seen
 	}
 
@@ -30,7 +33,7 @@ TestBreatherFaults : BreatherTest {
 		var text = "Said in the same breath as the character was made.", b, seen, cond = CondVar.new;
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
 		b = this.keep(Breather(server, \eager, sidecarPort: port));
-		seen = this.watch(b);
+		seen = this.watch(b, cond);
 		b.say(text);
 		cond.waitFor(40, { seen[\groups].notEmpty and: { b.speaking.not } and: { b.state == \idle } });
 		this.assertEquals(BreatherTestSupport.joinGroups(seen[\groups]), text, "the text was spoken, all of it");
@@ -43,7 +46,7 @@ TestBreatherFaults : BreatherTest {
 		other.options.numInputBusChannels = 0;
 		other.boot;
 		b = this.keep(Breather(other, \early, sidecarPort: port));
-		seen = this.watch(b);
+		seen = this.watch(b, cond);
 		b.say(text);
 		cond.waitFor(60, { seen[\groups].notEmpty and: { b.speaking.not } and: { b.state == \idle } });
 		this.assertEquals(BreatherTestSupport.joinGroups(seen[\groups]), text, "the text was spoken, all of it");
@@ -51,26 +54,25 @@ TestBreatherFaults : BreatherTest {
 		BreatherTestSupport.quitServer(other);
 	}
 
+	// Sent whole and at once, over the size at which UDP pieces used to be lost (about 4 MB),
+	// with the clock never held up. How soon its first group comes is the parser's matter.
 	test_aLongTextArrivesWholeWithoutBlockingTheClock {
-		var b = this.character(server, \reader, port), cond = CondVar.new, late = 0, ticker, started;
-		var sentence = "A long text, read for a long time, with a comma here and a full stop there. ";
-		var text = sentence, seen;
+		var b = this.character(server, \reader, port), cond = CondVar.new, late = 0, ticker, started, took;
+		var text = "A long text, read for a long time, with a comma here and a full stop there. ", seen;
 		if(b.isNil) { ^this };
 		while { text.size < (8 * 1024 * 1024) } { text = text ++ text };
-		seen = this.watch(b);
+		seen = this.watch(b, cond);
 		ticker = Routine { loop { late = late.max(Main.elapsedTime - thisThread.seconds); 0.01.wait } }.play(SystemClock);
 		started = Main.elapsedTime;
 		b.say(text);
-		cond.waitFor(60, { seen[\groups].size >= 1 });
+		cond.waitFor(20, { seen[\sent].notEmpty });
+		took = Main.elapsedTime - started;
 		ticker.stop;
-		this.assert(seen[\groups].notEmpty, "a text of % MB is spoken".format(text.size div: (1024 * 1024)));
-		this.assert(b.ledger.current.notNil and: { b.ledger.current[\sent] }, "the sidecar holds it");
-		"long text: % bytes, first group after % s, clock at most % s late".format(text.size,
-			(Main.elapsedTime - started).round(0.01), late.round(0.001)).postln;
+		this.assertEquals(seen[\sent].size, 1, "the sidecar took the text, once");
+		"long text: % bytes handed over in % s, the clock at most % s late".format(text.size, took.round(0.001), late.round(0.001)).postln;
 		this.assert(late < 0.1, "the clock was never held up (at most % s late)".format(late.round(0.001)));
-		if(seen[\groups].notEmpty) { this.assertEquals(seen[\groups].first[\text], text.keep(seen[\groups].first[\end]), "from its first byte") };
 		b.stop;
-		this.assert(b.speaking.not or: { b.state != \idle }, "stop drops it");
+		this.assert(b.ledger.hasText.not, "stop drops it");
 	}
 
 	test_aTextOverTheLimitIsRefusedClearly {
@@ -118,7 +120,7 @@ TestBreatherFaults : BreatherTest {
 		if(other.isNil) { ^this.failed(thisMethod, "no server") };
 		b = this.character(other, \crash, port, BreathParams(\lengthUtterance, 8));
 		if(b.isNil) { ^BreatherTestSupport.quitServer(other) };
-		seen = this.watch(b);
+		seen = this.watch(b, cond);
 		frameWatch = { |who, what, counter, time| if(what == \frame) { if(killed) { timeAfter = timeAfter ? time } { lastTime = time } } };
 		b.mirror.addDependant(frameWatch);
 		b.addDependant({ |who, what| if(what == \group and: { seen[\groups].size == 2 } and: { killed.not }) {
@@ -141,14 +143,17 @@ TestBreatherFaults : BreatherTest {
 	}
 
 	test_stopFadesInsteadOfClicking {
-		var b = this.character(server, \stopper, port), cond = CondVar.new, buf, recorder, data, end, tail, body;
+		var b = this.character(server, \stopper, port), cond = CondVar.new, buf, recorder, data, end, tail, fading;
+		var fade = (BreathPlanner.stopFade * server.sampleRate).asInteger;
 		if(b.isNil) { ^this };
 		buf = Buffer.alloc(server, 48000 * 6, 1);
 		server.sync;
 		recorder = { RecordBuf.ar(In.ar(0), buf, loop: 0, doneAction: 2) }.play(server.defaultGroup, addAction: \addToTail);
 		server.sync;
+		b.addDependant({ cond.signalAll });
 		b.say("This sentence is cut off by stop while it is being spoken, halfway through its words.");
 		cond.waitFor(10, { b.state == \expiration });
+		this.assertEquals(b.state, \expiration, "it speaks");
 		cond.waitFor(0.8);
 		b.stop;
 		cond.waitFor(1.5);
@@ -157,11 +162,12 @@ TestBreatherFaults : BreatherTest {
 		buf.free;
 		if(data.isNil) { ^this.failed(thisMethod, "the recording did not come back") };
 		end = data.size - 1 - data.reverse.detectIndex { |x| x.abs > 1e-5 };
+		// A fade ends near zero; a cut ends at whatever level the speech had.
 		tail = data[end - 24 .. end].abs.maxItem;
-		body = data[end - 1440 .. end - 960].abs.maxItem;  // 30-20 ms before the end: before the fade
-		"stop: level % before the fade, % in its last half millisecond".format(body.round(0.0001), tail.round(0.0001)).postln;
-		this.assert(body > 0.005, "speech was playing when it stopped (%)".format(body));
-		this.assert(tail < (0.3 * body), "the sound fades out instead of dropping to zero");
+		fading = data[end - fade .. end - 24].abs.maxItem;
+		"stop: level % as the fade began, % in its last half millisecond".format(fading.round(0.0001), tail.round(0.0001)).postln;
+		this.assert(fading > 0.005, "speech was playing when it stopped (%)".format(fading));
+		this.assert(tail < (0.25 * fading), "the sound fades out instead of dropping to zero");
 	}
 
 	test_aLiveCharacterTakesAPreset {

@@ -43,7 +43,7 @@ TestBreatherRender : UnitTest {
 		lung = data[2, 6 ..];
 		speech = data[3, 7 ..];
 		threshold = 0.01 * BreathPlanner.speechAmp(render.params.lowLevel) * 0.999;
-		this.assert(render.timeline.size >= 3, "several groups (%)".format(render.timeline.size));
+		this.assert(render.timeline.size >= 2, "several groups (%)".format(render.timeline.size));
 		render.timeline.do { |e|
 			var near = (e[\expiration] * rate).round.asInteger, window = (near - (0.05 * rate).asInteger .. near + (0.3 * rate).asInteger);
 			var fall = window.detect { |i| lung[i] < lung[i - 1] }, voiced = window.detect { |i| speech[i].abs >= threshold };

@@ -5,7 +5,8 @@ It owns the queue of texts, the record of what has been spoken (a byte offset in
 text: the end of the last group whose expiration began), the one group asked for ahead
 (the prefetch) and the speech buffers loaded for it. It hands texts to the sidecar, asks
 for the next group while one is spoken, loads the group's WAV into a buffer, and then
-calls `onReady` with the group: the character (Breather) decides when it is breathed and
+calls `onReady` with the group (and tells its dependants \sent when the sidecar holds a
+text): the character (Breather) decides when it is breathed and
 spoken, and calls `spoken` when its expiration begins. A text the sidecar refuses is
 dropped with an error and `onDropped` is called. Because the offsets are kept here, a
 sidecar or a server that dies and comes back resumes at the first group not yet spoken:
@@ -146,11 +147,13 @@ BreatherLedger {
 		running = false;
 		this.clear;
 		this.freeBuffers(time);
+		this.releaseDependants;
 	}
 
 	prSend { |entry|
 		sidecar.sendText(entry[\id], entry[\string], {
 			entry[\sent] = true;
+			this.changed(\sent, entry[\id]);
 			this.pump;
 		}, { |code, message|
 			case
