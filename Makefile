@@ -42,6 +42,7 @@ sctest: setup
 bench: setup
 	$(VENV)/bin/python tests/bench_parse.py
 	$(VENV)/bin/python tests/bench_sidecar.py
+	$(VENV)/bin/python tests/bench_sidecar_load.py
 	$(VENV)/bin/python tests/bench_render.py
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_realtime.py
 

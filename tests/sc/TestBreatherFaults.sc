@@ -185,4 +185,16 @@ TestBreatherFaults : BreatherTest {
 		result = BreatherTestSupport.speak(b, "And it speaks with them.");
 		this.assertEquals(BreatherTestSupport.joinGroups(result[\groups]), "And it speaks with them.", "it speaks");
 	}
+
+	test_voicesAreListedAndABareIdIsTaken {
+		var voices = Breather.voices, b, result;
+		this.assert(voices.size > 10, "espeak-ng's voices are listed (%)".format(voices.size));
+		this.assert(voices.every { |v| v[\id].notEmpty and: { v[\languages].notEmpty } }, "each with an id and its languages");
+		this.assert(voices.any { |v| v[\id].endsWith("cmn") }, "Mandarin among them");
+		b = this.character(server, \mandarin, port);
+		if(b.isNil) { ^this };
+		b.voice = "cmn";  // espeak-ng knows it as sit/cmn
+		result = BreatherTestSupport.speak(b, "Ni hao.");
+		this.assertEquals(result[\groups].collect(_[\status]), ["ok"], "spoken in that voice, not on an estimate");
+	}
 }

@@ -16,6 +16,8 @@ server's counts return to where they were.
 */
 BreatherRig {
 	var <server, <controlBus, <speechBus, <noseBuf, <mouthBuf, <group, <players, <control, <mirrorSynth;
+	// The breath samples are freed this long after the nodes that read them.
+	classvar <bufferMargin = 0.1;
 	var <>frameRate = 60, <>out = 0, <startedAt, nodeIDs;
 
 	*new { |server| ^super.newCopyArgs(server) }
@@ -107,7 +109,7 @@ BreatherRig {
 		this.freeNodes(delay);
 		if(delay.isNil) { buffers.do(_.free) } {
 			// Once the nodes that read them are gone; their numbers stay taken until then.
-			SystemClock.sched(delay + 0.1, { buffers.do(_.free); nil });
+			SystemClock.sched(delay + bufferMargin, { buffers.do(_.free); nil });
 		};
 		[controlBus, speechBus].do { |bus| bus !? { bus.free } };
 		noseBuf = mouthBuf = controlBus = speechBus = nil;

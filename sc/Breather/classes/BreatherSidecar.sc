@@ -18,6 +18,10 @@ BreatherSidecar {
 	classvar <all, <>executable, <>extraArgs, <>defaultPort = 57140;
 	// Request ids are drawn from 1..maxId: positive int32s.
 	classvar maxId = 2147483647;
+	// A running sidecar answers a ping in milliseconds: half a second tells a missing one.
+	classvar <startPingTimeout = 0.5;
+	// A sidecar being started is not started again for this long (Python starts in about 1 s).
+	classvar <startGrace = 3;
 	var <port, <addr, <pid, <startedHere = false, <restarts = 0;
 	var <version, <inbox, <maxTextBytes;
 	var responders, pending, watcher, misses = 0, starting = false, users = 0, fileCounter = 0;
@@ -114,7 +118,7 @@ BreatherSidecar {
 		this.ping(checked, {
 			this.start;
 			this.prAwaitPong(checked, onFail, limit);
-		}, 0.5);
+		}, startPingTimeout);
 	}
 
 	start {
@@ -128,7 +132,7 @@ BreatherSidecar {
 			"--parent-pid", thisProcess.pid.asString] ++ extraArgs.collect(_.asString);
 		pid = command.unixCmd({ |code, exitPid| if(exitPid == pid) { pid = nil } }, false);
 		startedHere = true;
-		SystemClock.sched(3, { starting = false; nil });
+		SystemClock.sched(startGrace, { starting = false; nil });
 	}
 
 	// Stop a process we started, by its own pid; leave one somebody else started.
@@ -197,7 +201,7 @@ BreatherSidecar {
 					onFail.value("the sidecar (%) did not answer on port % within % s"
 						.format(this.class.command, port, limit))
 				}
-			}, 0.5)
+			}, startPingTimeout)
 		};
 		try.value;
 	}
