@@ -80,7 +80,7 @@ def test_a_tie_between_forward_and_backward_goes_backward():
     # back, "eh." ends 6 characters ahead.
     text = "ah. bbb c d eh. f"
     index = TextIndex(text)
-    assert index.cumulative[:4] == [0, 1, 2, 3]
+    assert list(index.cumulative[:4]) == [0, 1, 2, 3]
     assert [index.word_ends[i] for i in index.marker_words["."]] == [3, 15]
     groups = breath_groups(text, length_utterance=3, urgency_limit=10)
     assert texts(groups)[0] == "ah. "
@@ -117,7 +117,7 @@ def test_periods_that_end_no_sentence_are_no_markers():
     index = TextIndex(text)
     assert [text[index.word_starts[i]:index.word_ends[i]] for i in index.marker_words["."]] == ["all."]
     # At the end of the text an abbreviation's period does end the sentence.
-    assert TextIndex("Ask the Dr.").marker_words["."] == [2]
+    assert list(TextIndex("Ask the Dr.").marker_words["."]) == [2]
     # "p.m." and "etc." may end sentences.
     assert len(TextIndex("It was 5 p.m. Then etc. So").marker_words["."]) == 2
 
@@ -125,8 +125,8 @@ def test_periods_that_end_no_sentence_are_no_markers():
 def test_markers_after_closing_quotes_and_line_breaks():
     text = 'He said "stop." Then\nleft'
     index = TextIndex(text, parse_markers(".\\n"))
-    assert index.marker_words["."] == [2]
-    assert index.marker_words["\n"] == [3]
+    assert list(index.marker_words["."]) == [2]
+    assert list(index.marker_words["\n"]) == [3]
 
 
 def test_user_markers_and_priority():
@@ -230,7 +230,7 @@ def test_cjk_punctuation_breaks_like_its_ascii_counterpart():
     assert texts(commas) == ["回家吃饭、", "看电视，", "睡觉"]
     assert [g.brk for g in commas] == [",", ",", "end"]
     assert parse_markers("。、！") == (".", ",", "!")
-    assert TextIndex('He said "stop。」 Then').marker_words["."] == [2]
+    assert list(TextIndex('He said "stop。」 Then').marker_words["."]) == [2]
 
 
 def test_cjk_text_without_spaces_is_split_by_the_budget():
@@ -244,8 +244,8 @@ def test_cjk_text_without_spaces_is_split_by_the_budget():
 
 
 def test_an_ascii_period_after_an_ideograph_is_no_initial():
-    assert TextIndex("日本語. 次").marker_words["."] == [2]
-    assert TextIndex("J. Doe").marker_words["."] == []
+    assert list(TextIndex("日本語. 次").marker_words["."]) == [2]
+    assert list(TextIndex("J. Doe").marker_words["."]) == []
 
 
 def test_emoji_are_not_spoken_and_the_text_still_tiles():

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import bisect
 import re
+from array import array
 from dataclasses import asdict, dataclass
 from itertools import accumulate
 
@@ -129,12 +130,14 @@ class TextIndex:
         self.markers = markers
         self.lang = lang
         spans = [m.span() for m in _WORD.finditer(text)]
-        self.word_starts = [a for a, _ in spans]
-        self.word_ends = [b for _, b in spans]
-        counts = [syllables.count_word(text[a:b], lang) for a, b in spans]
-        self.cumulative = [0, *accumulate(counts)]
+        # Unsigned 32-bit arrays, not lists of ints: 4 bytes a number instead of about 36, for
+        # texts up to the sidecar's limit (16 MiB, far below 2**32). bisect works on them.
+        self.word_starts = array("I", (a for a, _ in spans))
+        self.word_ends = array("I", (b for _, b in spans))
+        counts = (syllables.count_word(text[a:b], lang) for a, b in spans)
+        self.cumulative = array("I", accumulate(counts, initial=0))
         # For each marker: the indices of the words after which it falls, ascending.
-        self.marker_words: dict[str, list[int]] = {m: [] for m in markers}
+        self.marker_words: dict[str, array[int]] = {m: array("I") for m in markers}
         for i, (a, b) in enumerate(spans):
             for m in self._markers_after(i, a, b):
                 self.marker_words[m].append(i)
