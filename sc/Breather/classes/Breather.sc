@@ -15,6 +15,8 @@ server), and wires the parts together; it keeps the parts' state in none of its 
 */
 Breather {
 	classvar <all, version;
+	// The latency when the server has none: SuperCollider's own default.
+	classvar <defaultLatency = 0.2;
 	var <server, <name, <params, <sidecar, <rig, <mirror, <ledger, <life, <machine, <epoch;
 	var <>latency, <>noseSample, <>mouthSample, <voice = "", <markers = "", <lang = "";
 
@@ -63,7 +65,8 @@ Breather {
 	// Render a take offline: see BreatherRender.
 	*render { |text, path, params, action, sidecarPort| ^BreatherRender.render(text, path, params, action, sidecarPort) }
 
-	// The sidecar's voices, as Events (id, name, languages); waits, so call it from a Routine or the IDE.
+	// The sidecar's voices, as Events (id, name, languages). Runs `breather voices`: sclang
+	// waits for it (about a second).
 	*voices { ^BreatherSidecar.voices }
 
 	init { |argServer, argName, argParams, argSidecar, action|
@@ -71,7 +74,7 @@ Breather {
 		name = argName;
 		params = argParams;
 		sidecar = argSidecar;
-		latency = server.latency ? 0.2;
+		latency = server.latency ? defaultLatency;
 		noseSample = BreatherRig.soundsDir +/+ "nose.wav";
 		mouthSample = BreatherRig.soundsDir +/+ "mouth.wav";
 		rig = BreatherRig(server);
