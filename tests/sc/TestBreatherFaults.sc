@@ -197,4 +197,16 @@ TestBreatherFaults : BreatherTest {
 		result = BreatherTestSupport.speak(b, "Ni hao.");
 		this.assertEquals(result[\groups].collect(_[\status]), ["ok"], "spoken in that voice, not on an estimate");
 	}
+
+	// Sequential ids let any local process guess one and reflect its datagrams into sclang.
+	test_requestIdsCannotBeGuessed {
+		var sidecar = BreatherSidecar.forPort(BreatherTestSupport.freeUdpPort);
+		var ids = { sidecar.request('/breather/ping', [], nil, nil, 0.2) } ! 50;
+		var steps = ids.differentiate.drop(1);
+		ids.do { |id| sidecar.cancel(id) };
+		sidecar.free;
+		this.assert(ids.every { |id| id.isKindOf(Integer) and: { id > 0 } }, "positive int32 ids");
+		this.assertEquals(ids.asSet.size, ids.size, "no id twice");
+		this.assert(steps.count { |d| d.abs <= 1 } < 3, "not one after another (% of 49 steps of one)".format(steps.count { |d| d.abs <= 1 }));
+	}
 }
