@@ -53,6 +53,11 @@ def test_the_markers_are_the_parsers(facts: dict) -> None:
     assert set(facts["markers"]) == set(groups.ALLOWED_MARKERS)
 
 
+def test_the_placement_styles_are_one(facts: dict) -> None:
+    assert facts["styles"] == list(protocol.STYLES)
+    assert facts["defaultStyle"] == protocol.DEFAULT_STYLE
+
+
 def test_frames_carry_the_states_last(facts: dict) -> None:
     assert facts["valueNames"][-1] == "state"
     assert len(facts["valueNames"]) == 7

@@ -95,6 +95,10 @@ TestBreatherFaults : BreatherTest {
 		b.markers = "._—";
 		this.assertEquals(b.markers, "._—", "known ones, also beyond ASCII, are taken");
 		this.assertException({ b.voice = "en; rm -rf" }, Error, "a voice is a plain id");
+		this.assertException({ b.style = \mumbling }, Error, "an unknown placement style is refused");
+		this.assertEquals(b.style, \reading, "and the style stays the default");
+		b.style = "paper";
+		this.assertEquals(b.style, \paper, "the paper's own is one word away");
 	}
 
 	test_aRefusedTextLeavesTheCharacterBreathingQuietly {

@@ -50,8 +50,9 @@ BreathPlanner {
 	*speechAmp { |low| ^(speechGain * (low[\speakingLoudness] ? 1).sqrt).min(maxSpeechGain) }
 
 	// The arguments of a /breather/group request (BreatherProtocol), after its id and reply port.
-	*groupRequestArgs { |textId, offset, low, markers = "", lang = "", voice = ""|
-		^[textId, offset, low[\lengthUtterance], low[\urgencyLimit], markers, lang, this.ratePerMinute(low), ttsVolume, voice]
+	*groupRequestArgs { |textId, offset, low, markers = "", lang = "", voice = "", style|
+		^[textId, offset, low[\lengthUtterance], low[\urgencyLimit], markers, lang, this.ratePerMinute(low), ttsVolume, voice,
+			(style ? BreatherProtocol.defaultStyle).asString]
 	}
 
 	// The plan for one group. `group` holds what the sidecar said: status, duration,

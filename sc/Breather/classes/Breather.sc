@@ -18,7 +18,7 @@ Breather {
 	// The latency when the server has none: SuperCollider's own default.
 	classvar <defaultLatency = 0.2;
 	var <server, <name, <params, <sidecar, <rig, <mirror, <ledger, <life, <machine, <epoch;
-	var <>latency, <>noseSample, <>mouthSample, <voice = "", <markers = "", <lang = "";
+	var <>latency, <>noseSample, <>mouthSample, <voice = "", <markers = "", <lang = "", <style;
 
 	*initClass { all = IdentityDictionary.new }
 
@@ -63,7 +63,9 @@ Breather {
 	*loadSynthDefs { |server| BreatherSynthDefs.load(server) }
 
 	// Render a take offline: see BreatherRender.
-	*render { |text, path, params, action, sidecarPort| ^BreatherRender.render(text, path, params, action, sidecarPort) }
+	*render { |text, path, params, action, sidecarPort, style|
+		^BreatherRender.render(text, path, params, action, sidecarPort, style)
+	}
 
 	// The sidecar's voices, as Events (id, name, languages). Runs `breather voices`: sclang
 	// waits for it (about a second).
@@ -74,13 +76,14 @@ Breather {
 		name = argName;
 		params = argParams;
 		sidecar = argSidecar;
+		style = BreatherProtocol.defaultStyle;
 		latency = server.latency ? defaultLatency;
 		noseSample = BreatherRig.soundsDir +/+ "nose.wav";
 		mouthSample = BreatherRig.soundsDir +/+ "mouth.wav";
 		rig = BreatherRig(server);
 		mirror = BreatherMirror(name, server);
 		ledger = BreatherLedger(server, sidecar, name);
-		ledger.requestArgs = { |entry, offset| BreathPlanner.groupRequestArgs(entry[\id], offset, params.lowLevel, markers, lang, voice) };
+		ledger.requestArgs = { |entry, offset| BreathPlanner.groupRequestArgs(entry[\id], offset, params.lowLevel, markers, lang, voice, style) };
 		machine = BreatherStateMachine(this);
 		ledger.onReady = { |group| machine.groupReady(group) };
 		ledger.onDropped = { machine.textDropped };
@@ -150,6 +153,9 @@ Breather {
 	lang_ { |string| lang = this.prCheckWord(string, "lang"); this.prParamsChanged }
 
 	voice_ { |string| voice = this.prCheckWord(string, "voice"); this.prParamsChanged }
+
+	// Where breaths are placed, from the next group on: \reading (the default), \spontaneous or \paper.
+	style_ { |name| style = BreatherProtocol.checkStyle(name); this.prParamsChanged }
 
 	stop {
 		this.prCheckUsable("stop");

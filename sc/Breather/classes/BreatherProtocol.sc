@@ -10,7 +10,7 @@ the breathing states that frames carry as their 7th value, and the pause markers
 sidecar knows.
 */
 BreatherProtocol {
-	classvar <requests, <replies, <errorCodes, <statuses, <stateNames, <markers;
+	classvar <requests, <replies, <errorCodes, <statuses, <stateNames, <markers, <styles, <defaultStyle;
 
 	*initClass {
 		var head = #[[\id, \i], [\replyPort, \i]];
@@ -19,7 +19,7 @@ BreatherProtocol {
 			'/breather/text/load' -> (head ++ #[[\textId, \s], [\file, \s], [\length, \i]]),
 			'/breather/text/forget' -> (head ++ #[[\textId, \s]]),
 			'/breather/group' -> (head ++ #[[\textId, \s], [\offset, \i], [\lengthUtterance, \f],
-				[\urgencyLimit, \f], [\markers, \s], [\lang, \s], [\rate, \f], [\volume, \f], [\voice, \s]])
+				[\urgencyLimit, \f], [\markers, \s], [\lang, \s], [\rate, \f], [\volume, \f], [\voice, \s], [\style, \s]])
 		];
 		replies = IdentityDictionary[
 			'/breather/pong' -> #[[\id, \i], [\version, \s], [\pid, \i], [\inbox, \s], [\maxTextBytes, \i]],
@@ -37,6 +37,9 @@ BreatherProtocol {
 		stateNames = #[\idle, \inspiration, \expiration, \hold];
 		// One String each: some are more than one byte in UTF-8.
 		markers = [".", ",", ";", ":", "?", "!", "_", "\n", "-", "–", "—", "…"];
+		// How the sidecar places breaths: `paper` is the paper's algorithm, exactly.
+		styles = #[\paper, \reading, \spontaneous];
+		defaultStyle = \reading;
 	}
 
 	*stateCode { |name|
@@ -83,6 +86,14 @@ BreatherProtocol {
 			rest = rest.drop(found.size);
 		};
 		^string
+	}
+
+	// A placement style: an Error naming the known ones unless it is one of them.
+	*checkStyle { |style|
+		if(style.isKindOf(Symbol).not and: { style.isKindOf(String).not } or: { styles.includes(style.asSymbol).not }) {
+			Error("Breather: % is not a placement style; use one of %".format(style.asCompileString, styles)).throw
+		};
+		^style.asSymbol
 	}
 
 	// The whole protocol as JSON, for the test that compares it with the Python side.

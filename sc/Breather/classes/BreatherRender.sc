@@ -20,18 +20,20 @@ forgotten only after NRT. A file missing anyway fails the render, loudly.
 */
 BreatherRender {
 	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64;
-	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60;
+	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60, <style;
 	var <groups, <timeline, <failedToWrite = false, textId;
 
 	*new { |text, dir, params, sidecarPort|
 		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
 		if(dir.isKindOf(String).not) { Error("BreatherRender: give a folder path").throw };
-		^super.newCopyArgs(text, dir, BreathParams.from(params), BreatherSidecar.forPort(sidecarPort))
+		^super.newCopyArgs(text, dir, BreathParams.from(params), BreatherSidecar.forPort(sidecarPort)).style_(BreatherProtocol.defaultStyle)
 	}
+
+	style_ { |name| style = BreatherProtocol.checkStyle(name) }
 
 	// Render a take offline into `path` ++ ".wav", "-frames.csv", "-breaths.json" and ".png".
 	// `action` gets the paths, or nil and a message. Returns at once.
-	*render { |text, path, params, action, sidecarPort|
+	*render { |text, path, params, action, sidecarPort, style|
 		var name, dir, work, render;
 		if(path.isKindOf(String).not or: { path.isEmpty }) { Error("Breather.render: give a path, not %".format(path.asCompileString)).throw };
 		path = path.standardizePath;
@@ -40,6 +42,7 @@ BreatherRender {
 		if(name.isEmpty) { Error("Breather.render: % names a folder, not a take".format(path.quote)).throw };
 		work = Platform.defaultTempDir +/+ "breather-render-%-%".format(thisProcess.pid, UniqueID.next);
 		render = this.new(text, work, params, sidecarPort);  // checks text and params
+		style !? { render.style = style };
 		Routine {
 			var why = render.run;
 			if(why.notNil) {
@@ -101,7 +104,7 @@ BreatherRender {
 		groups = List.new;
 		while { offset < text.size and: { failed.isNil } } {
 			var reply;
-			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice),
+			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style),
 				{ |msg| reply = msg; cond.signalAll },
 				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
 			cond.waitFor(31, { reply.notNil or: { failed.notNil } });

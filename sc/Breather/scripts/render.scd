@@ -25,6 +25,7 @@ Routine {
 	jobs.do { |job|
 		var render = BreatherRender(File.readAllString(job[0]), job[1], params, port), why;
 		render.stems = "BREATHER_STEMS".getenv == "1";
+		"BREATHER_STYLE".getenv !? { |style| if(style.notEmpty) { render.style = style } };
 		why = render.run;
 		// A disk that cannot take the files is the user's to mend, as bad input is: status 2.
 		if(why.notNil) { fail.("%: %".format(job[0], why), if(render.failedToWrite) { 2 } { 1 }) };
