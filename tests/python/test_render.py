@@ -48,7 +48,8 @@ def rendered(text_file: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_a_render_writes_the_four_files(rendered):
     names = sorted(p.name for p in rendered.iterdir())
-    assert names == ["line-breaths.json", "line-frames.csv", "line-stems.wav", "line.png", "line.wav"]
+    assert names == ["line-breaths.json", "line-frames.csv", "line-stats.json", "line-stems.wav", "line.png",
+                     "line.wav"]
     breaths = json.loads((rendered / "line-breaths.json").read_text())
     assert "".join(b["text"] for b in breaths) == TEXT, "the groups tile the text"
     for b in breaths:
@@ -147,7 +148,8 @@ def test_several_texts_render_in_one_session(text_file, tmp_path):
     result = breather("render", str(text_file), str(second), "--out", str(out), "--preset", "calm")
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        f"{n}{suffix}" for n in ("line", "second") for suffix in (".wav", "-frames.csv", "-breaths.json", ".png"))
+        f"{n}{suffix}" for n in ("line", "second")
+        for suffix in (".wav", "-frames.csv", "-breaths.json", "-stats.json", ".png"))
     second_breaths = json.loads((out / "second-breaths.json").read_text())
     assert "".join(b["text"] for b in second_breaths) == second.read_text()
     clash = breather("render", str(text_file), str(text_file), "--out", str(tmp_path / "clash"))

@@ -82,12 +82,14 @@ def test_a_missing_or_bad_frame_rate_is_a_clear_error(tmp_path, info, message):
         report.take_from_render("line", TEXT, tmp_path, stems=False)
 
 
-def test_write_take_writes_the_four_files(tmp_path):
+def test_write_take_writes_the_files_of_a_take(tmp_path):
     write_demo_work(tmp_path)
     take = report.take_from_demo("live", TEXT, tmp_path)
     paths = report.write_take(tmp_path, take, sound=tmp_path / "demo.wav")
-    assert [p.name for p in paths] == ["live.wav", "live-frames.csv", "live-breaths.json", "live.png"]
+    assert [p.name for p in paths] == ["live.wav", "live-frames.csv", "live-breaths.json", "live-stats.json",
+                                       "live.png"]
     assert all(p.stat().st_size > 0 for p in paths)
     assert (tmp_path / "live-frames.csv").read_text() == report.frames_csv(take.frames)
     assert json.loads((tmp_path / "live-breaths.json").read_text())[1]["speech_end"] == 2.5
+    assert json.loads((tmp_path / "live-stats.json").read_text())["groups"] == len(take.breaths)
     assert not (tmp_path / "demo.wav").exists(), "the recording was moved, not copied"

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from breather import __version__, cache, groups, speech, syllables, takes, tts
+from breather import __version__, cache, groups, speech, stats, syllables, takes, tts
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_RATE, URGENCY_FACTOR
 from breather.service import SidecarService, close_inherited_sockets, default_log_path, start_log
 from breather.texts import Inbox
@@ -313,7 +313,7 @@ def _run_render(args: argparse.Namespace) -> str:
         files = takes.render(texts, Path(args.out), args.preset, args.set, args.stems)
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
-    return "".join(f"{path}\n" for path in files)
+    return _files_and_stats(files)
 
 
 def _run_report(args: argparse.Namespace) -> str:
@@ -321,7 +321,7 @@ def _run_report(args: argparse.Namespace) -> str:
         files = takes.finish_render(Path(args.work), args.name, Path(args.out), args.stems)
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
-    return "".join(f"{path}\n" for path in files)
+    return _files_and_stats(files)
 
 
 def _run_demo(args: argparse.Namespace) -> str:
@@ -337,7 +337,18 @@ def _run_demo(args: argparse.Namespace) -> str:
         files = takes.demo(text, Path(args.out))
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
-    return "".join(f"{path}\n" for path in files)
+    return _files_and_stats(files)
+
+
+def _files_and_stats(files: list[Path]) -> str:
+    """The paths of a command's takes, one a line, then each take's statistics as plain lines."""
+    lines = [f"{path}\n" for path in files]
+    suffix = "-stats.json"
+    for path in files:
+        if path.name.endswith(suffix):
+            figures = json.loads(path.read_text(encoding="utf-8"))
+            lines += [f"{line}\n" for line in stats.summary_lines(path.name[:-len(suffix)], figures)]
+    return "".join(lines)
 
 
 def _default_passage() -> Path:

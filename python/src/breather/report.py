@@ -6,7 +6,9 @@ leaves behind: ``NAME.wav`` (speech and breath sounds), ``NAME-frames.csv`` (eve
 breath group with its text, character offsets, inspiration and speech times in seconds from
 the start of the recording, and the lung volume it was breathed in to) and ``NAME.png``, a
 plot in the manner of Figure 4 of the paper: lung, thorax, abdomen and neck as a saw-tooth
-above the waveform, with the inspirations, the speech and each group's text marked.
+above the waveform, with the inspirations, the speech and each group's text marked. Beside
+them goes ``NAME-stats.json``, the figures of ``breather.stats`` (at punctuation, breath
+cycle, time breathing in, inspiration against speech, breath level against speech).
 
 SuperCollider writes numbers only, in full precision, and this module does the rest:
 ``timeline.tsv`` (byte offsets and times of the breath groups), the sound, and the frames.
@@ -36,6 +38,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import soundfile
 
+from breather import stats
 from breather.protocol import state_label
 
 # The columns of demo.scd's frames.tsv, as it writes them.
@@ -237,17 +240,18 @@ def plot(path: Path, take: Take, title: str = "") -> None:
 
 
 def write_take(out: Path, take: Take, sound: Path | None = None) -> list[Path]:
-    """Write the four files of a take into `out`; returns their paths. `sound`, if given,
+    """Write the files of a take (the four, and its statistics) into `out`; returns their paths. `sound`, if given,
     is a finished 16-bit WAV of the take to use as it is."""
     paths = [out / f"{take.name}.wav", out / f"{take.name}-frames.csv", out / f"{take.name}-breaths.json",
-             out / f"{take.name}.png"]
+             out / f"{take.name}-stats.json", out / f"{take.name}.png"]
     if sound is not None:
         os.replace(sound, paths[0])
     else:
         soundfile.write(str(paths[0]), np.clip(take.audio, -1, 1), take.sample_rate, subtype="PCM_16", format="WAV")
     paths[1].write_text(frames_csv(take.frames))
     paths[2].write_text(json.dumps(take.breaths, ensure_ascii=False, indent=1) + "\n")
-    plot(paths[3], take)
+    paths[3].write_text(stats.stats_json(stats.take_stats(take.breaths, take.audio, take.sample_rate)))
+    plot(paths[4], take)
     return paths
 
 
