@@ -57,6 +57,8 @@ def test_the_stats_agree_with_the_take(rendered):
     assert 0 < figures["inspiration_share"] < 1
     assert figures["cycle_mean_s"] > 0 and figures["cycle_sd_s"] >= 0
     assert figures["breath_to_speech_db"] < 0, "breaths are quieter than speech"
+    # Calibrated (BreathPlanner.breathLevel): 10-30 dB below the speech, as in read speech.
+    assert -30 <= figures["breath_to_speech_db"] <= -10, figures["breath_to_speech_db"]
 
 
 def test_breaths_do_not_overlap_the_previous_speech(rendered):

@@ -26,6 +26,11 @@ BreathPlanner {
 	// Each inspiration starts its breath samples `breathOffsetStep` s further in, wrapping
 	// within the samples' first `breathOffsetRange` s, so that no two breaths in a row sound alike.
 	classvar <breathOffsetStep = 0.37, <breathOffsetRange = 2.5;
+	// The breath samples at full amplitude are about as loud as the speech (measured over
+	// examples/passage.txt: 1.8 dB below it, median of the groups). Read speech has its
+	// inhalations 10-30 dB below the speech (issue 8's figure); breathLevel (-16 dB) puts ours
+	// near 18 dB below with the defaults, audible on headphones, not a gasp.
+	classvar <breathLevel = 0.16;
 	// Deeper breaths sound louder: loudness = sqrt(volume / typicalBreath), within breathLoudnessRange.
 	classvar <typicalBreath = 0.15, <breathLoudnessRange = #[0.5, 1.6];
 	// Nostrils and mouth open on a trapezoid: these shares of the inspiration.
@@ -112,8 +117,8 @@ BreathPlanner {
 		if(ids[\breathNode].notNil) {
 			messages = messages.add([\s_new, \breatherBreath, ids[\breathNode], 0, ids[\players],
 				\out, ids[\out], \noseBuf, ids[\noseBuf], \mouthBuf, ids[\mouthBuf],
-				\noseAmp, low[\amplitudeSoundNose] * plan[\breathLoudness],
-				\mouthAmp, low[\amplitudeSoundMouth] * plan[\breathLoudness],
+				\noseAmp, low[\amplitudeSoundNose] * plan[\breathLoudness] * breathLevel,
+				\mouthAmp, low[\amplitudeSoundMouth] * plan[\breathLoudness] * breathLevel,
 				\attack, ramp[0], \sustain, ramp[1], \release, ramp[2], \offset, plan[\breathOffset]]);
 		};
 		^messages
