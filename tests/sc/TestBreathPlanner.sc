@@ -14,9 +14,10 @@ TestBreathPlanner : UnitTest {
 	}
 
 	test_stepsChainIntoOneTimeline {
-		var t = 0.5, steps = [2.1, 0.8, 4.4].collect { |s| var step = BreathPlanner.step(this.plan(s), t); t = step[\end]; step };
+		var t = 0.5, plans = [2.1, 0.8, 4.4].collect { |s| this.plan(s) };
+		var steps = plans.collect { |plan| var step = BreathPlanner.step(plan, t); t = step[\end]; step };
 		steps.do { |step, i|
-			this.assertFloatEquals(step[\expiration] - step[\inspiration], low[\lengthInspiration], "group %: breathe in for lengthInspiration".format(i));
+			this.assertFloatEquals(step[\expiration] - step[\inspiration], plans[i][\lengthInspiration], "group %: breathe in for the plan's inspiration".format(i));
 		};
 		steps.doAdjacentPairs { |a, b| this.assertFloatEquals(b[\inspiration], a[\end], "the next breath begins where the speech ends") };
 		this.assertFloatEquals(steps.last[\end] - steps.last[\expiration], 4.4, "speech lasts from the first to the last voiced sample");
@@ -40,6 +41,21 @@ TestBreathPlanner : UnitTest {
 			var reached = now + (this.at(msg, \up) * (measured[\lengthInspiration] - elapsed));
 			this.assertFloatEquals(reached, measured[\volumeLung], "corrected % s in, the lung reaches the measured volume on time".format(elapsed), 1e-6);
 		};
+	}
+
+	test_longerBreathsBeforeLongerSpeechButThePapersAreFixed {
+		var lengths = [0.5, 1, 3.1, 6, 30].collect { |s| this.plan(s)[\lengthInspiration] };
+		var paper = low.copy.put(\style, \paper);
+		lengths.doAdjacentPairs { |a, b| this.assert(b >= a, "longer speech, no shorter breath (% then %)".format(a, b)) };
+		this.assert(lengths.first < low[\lengthInspiration], "a catch-breath before a short group (% s)".format(lengths.first));
+		this.assertFloatEquals(lengths[2], low[\lengthInspiration], "a typical group keeps lengthInspiration", 0.02);
+		this.assert(lengths.last <= (1.6 * low[\lengthInspiration]) and: { lengths.last < 1.0 }, "within bounds (% s)".format(lengths.last));
+		[0.5, 3.1, 30].do { |s|
+			this.assertEquals(BreathPlanner.lengthInspiration(s, paper), low[\lengthInspiration], "the paper's style keeps Equation 1's");
+		};
+		this.assert(BreathPlanner.pauseAfter((break: "."), low) > 0, "a pause after a sentence");
+		this.assert(BreathPlanner.pauseAfter((break: "\n"), low) > BreathPlanner.pauseAfter((break: "."), low), "a longer one after a paragraph");
+		this.assertEquals(BreathPlanner.pauseAfter((break: "."), paper), 0, "none in the paper's style");
 	}
 
 	test_deeperBreathsBeforeLongerSpeech {

@@ -35,6 +35,15 @@ BreathPlanner {
 	classvar <typicalBreath = 0.15, <breathLoudnessRange = #[0.5, 1.6];
 	// Nostrils and mouth open on a trapezoid: these shares of the inspiration.
 	classvar <openShape = #[0.25, 0.5, 0.25];
+	// Natural sizing (every style but \paper, which keeps lengthInspiration as Equation 1 gives
+	// it): inspiration lengthens with the speech that follows (Whalen & Kinsella-Shaw 1997;
+	// Fuchs et al. 2013), as lengthInspiration * (inspirationFloor + inspirationPerSecond *
+	// lengthSpeech), the factor within inspirationRange. A typical group (3.1 s of speech)
+	// keeps lengthInspiration; 1 s gets a catch-breath of 0.66 of it, 8 s up to 1.6 times it.
+	classvar <inspirationFloor = 0.5, <inspirationPerSecond = 0.16, <inspirationRange = #[0.5, 1.6];
+	// A pause after a sentence and after a paragraph before the next breath (natural styles),
+	// as readers take at those boundaries.
+	classvar <sentencePause = 0.15, <paragraphPause = 0.4;
 	// Quiet breathing: about 40% of each cycle inspiring (physiology.md, against 10% in speech).
 	classvar <tidalInShare = 0.4;
 	// After `stop`: the lung falls back at this many VC per second (under half a second from
@@ -70,7 +79,7 @@ BreathPlanner {
 		};
 		var volume = this.volumeLung(lengthSpeech, low);
 		^(
-			lengthInspiration: low[\lengthInspiration],
+			lengthInspiration: this.lengthInspiration(lengthSpeech, low),
 			lengthSpeech: lengthSpeech.max(0.01),
 			volumeLung: volume,
 			measured: measured,
@@ -80,6 +89,23 @@ BreathPlanner {
 			breathOffset: (index * breathOffsetStep) % breathOffsetRange,
 			breathLoudness: (volume / typicalBreath).sqrt.clip(*breathLoudnessRange)
 		)
+	}
+
+	// Whether the breath is sized the paper's way: low[\style] is the character's placement style.
+	*isPaper { |low| ^(low[\style] ? BreatherProtocol.defaultStyle).asSymbol == \paper }
+
+	*lengthInspiration { |lengthSpeech, low|
+		if(this.isPaper(low)) { ^low[\lengthInspiration] };
+		^low[\lengthInspiration] * (inspirationFloor + (inspirationPerSecond * lengthSpeech)).clip(*inspirationRange)
+	}
+
+	// Seconds between the end of `group`'s speech and the next breath: none for \paper.
+	*pauseAfter { |group, low|
+		if(this.isPaper(low)) { ^0 };
+		^case
+		{ group[\break] == "\n" } { paragraphPause }
+		{ [".", "!", "?"].includesEqual(group[\break] ? "") } { sentencePause }
+		{ 0 }
 	}
 
 	// An inspiration begun before the group is known: the budget, spoken at the rate.

@@ -83,7 +83,7 @@ Breather {
 		rig = BreatherRig(server);
 		mirror = BreatherMirror(name, server);
 		ledger = BreatherLedger(server, sidecar, name);
-		ledger.requestArgs = { |entry, offset| BreathPlanner.groupRequestArgs(entry[\id], offset, params.lowLevel, markers, lang, voice, style) };
+		ledger.requestArgs = { |entry, offset| BreathPlanner.groupRequestArgs(entry[\id], offset, this.lowLevel, markers, lang, voice, style) };
 		machine = BreatherStateMachine(this);
 		ledger.onReady = { |group| machine.groupReady(group) };
 		ledger.onDropped = { machine.textDropped };
@@ -108,6 +108,9 @@ Breather {
 	history { ^ledger.history }
 
 	state { ^machine.state }
+
+	// The low-level parameters the planner works from: Equation 1's, and the placement style.
+	lowLevel { ^params.lowLevel.put(\style, style) }
 
 	holds { ^machine.holds }
 
@@ -203,7 +206,7 @@ Breather {
 
 	// On a running server, from a Routine: the rig and the mirror. Returns nil or what failed.
 	lifeBuild {
-		var why = rig.build(noseSample, mouthSample, params.lowLevel, latency);
+		var why = rig.build(noseSample, mouthSample, this.lowLevel, latency);
 		if(why.notNil) { ^why };
 		// Time zero of the frames and events; after a reboot, frames go on from where they were.
 		epoch = epoch ? rig.startedAt;
@@ -230,7 +233,7 @@ Breather {
 	lifeRebuild {
 		var now = machine.now;
 		// The same node IDs: the mirror goes on listening; its counter starts again.
-		rig.buildNodes(params.lowLevel, now, latency);
+		rig.buildNodes(this.lowLevel, now, latency);
 		mirror.restart(now - epoch);
 		machine.becomeIdle(now);
 	}

@@ -31,6 +31,8 @@ BreatherRender {
 
 	style_ { |name| style = BreatherProtocol.checkStyle(name) }
 
+	lowLevel { ^params.lowLevel.put(\style, style) }
+
 	// Render a take offline into `path` ++ ".wav", "-frames.csv", "-breaths.json" and ".png".
 	// `action` gets the paths, or nil and a message. Returns at once.
 	*render { |text, path, params, action, sidecarPort, style|
@@ -91,7 +93,7 @@ BreatherRender {
 
 	prFetchGroups {
 		var cond = CondVar.new, answered = false, failed, offset = 0;
-		var low = params.lowLevel;
+		var low = this.lowLevel;
 		textId = "render-%-%".format(thisProcess.pid, UniqueID.next);
 		sidecar.retain;
 		sidecar.ensureRunning({ answered = true; cond.signalAll }, { |why| failed = why; cond.signalAll });
@@ -118,7 +120,7 @@ BreatherRender {
 
 	// The real-time player's timeline from its first inspiration, each event on a block.
 	prPlan {
-		var low = params.lowLevel, t = lead;
+		var low = this.lowLevel, t = lead;
 		timeline = List.new;
 		groups.do { |g, i|
 			var plan, step;
@@ -128,7 +130,7 @@ BreatherRender {
 				timeline.add((group: g, plan: plan, index: i,
 					inspiration: this.class.quantize(step[\inspiration]), expiration: this.class.quantize(step[\expiration]),
 					end: this.class.quantize(step[\end])));
-				t = step[\end];
+				t = step[\end] + BreathPlanner.pauseAfter(g, low);
 			};
 		};
 	}
@@ -152,7 +154,7 @@ BreatherRender {
 	}
 
 	prRecord { |nrt|
-		var score = Score.new, low = params.lowLevel, cond = CondVar.new, done = false, length;
+		var score = Score.new, low = this.lowLevel, cond = CondVar.new, done = false, length;
 		var rig, ids, framesBuf, framesSynth, stemSynths;
 		var missing = timeline.detect { |e| e[\plan][\measured] and: { File.exists(e[\group][\path]).not } };
 		if(missing.notNil) {

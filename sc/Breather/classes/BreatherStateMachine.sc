@@ -53,7 +53,7 @@ BreatherStateMachine {
 		case
 		{ state == \hold } { this.prExpire(now) }
 		{ state == \inspiration and: { inspiration.notNil } and: { inspiration[\estimated] } } {
-			plan = BreathPlanner.groupPlan(group[\reply], character.params.lowLevel, groupIndex);
+			plan = BreathPlanner.groupPlan(group[\reply], character.lowLevel, groupIndex);
 			if(now < (inspiration[\end] - correctionMargin)) {
 				this.sendAt(now, BreathPlanner.adjustMessages(inspiration[\plan],
 					(lengthInspiration: inspiration[\end] - inspiration[\start], volumeLung: plan[\volumeLung]),
@@ -127,7 +127,7 @@ BreatherStateMachine {
 	}
 
 	prInspire { |time|
-		var low = character.params.lowLevel, plan, estimated = this.ledger.ready.not;
+		var low = character.lowLevel, plan, estimated = this.ledger.ready.not;
 		breathPending = false;
 		if(estimated) { lateGroups = lateGroups + 1 };
 		plan = if(estimated) { BreathPlanner.estimatedPlan(low, groupIndex) } {
@@ -155,7 +155,7 @@ BreatherStateMachine {
 
 	prExpire { |time|
 		var group = this.ledger.spoken, reply = group[\reply], buf = group[\buffer];
-		var plan = BreathPlanner.groupPlan(reply, character.params.lowLevel, groupIndex), ids;
+		var plan = BreathPlanner.groupPlan(reply, character.lowLevel, groupIndex), ids;
 		plan[\volumeLung] = inspiration !? { inspiration[\level] } ? plan[\volumeLung];
 		plan[\inspirationStart] = inspiration !? { inspiration[\start] } ? time;
 		buf !? { plan[\speechFrame] = (reply[\speechStart] * buf.sampleRate).round.asInteger };
@@ -168,11 +168,14 @@ BreatherStateMachine {
 		this.prAnnounceGroup(group, time, plan);
 		// Free the buffer once the server has played it to its end.
 		buf !? { this.ledger.releaseBuffer(buf, time + this.latency + (reply[\duration] - reply[\speechStart]) + freeMargin) };
-		this.prAt(BreathPlanner.step(plan, plan[\inspirationStart], time)[\end], { |t| this.prEndGroup(t) });
+		this.prAt(BreathPlanner.step(plan, plan[\inspirationStart], time)[\end], { |t|
+			this.prEndGroup(t, BreathPlanner.pauseAfter(reply, character.lowLevel))
+		});
 	}
 
-	prEndGroup { |time|
-		if(this.ledger.hasText) { this.prInspire(time) } { this.becomeIdle(time) };
+	prEndGroup { |time, pause|
+		if(this.ledger.hasText.not) { ^this.becomeIdle(time) };
+		if(pause > 0) { this.prAt(time + pause, { |t| this.prInspire(t) }) } { this.prInspire(time) };
 	}
 
 	prAnnounceGroup { |group, time, plan|
@@ -184,7 +187,7 @@ BreatherStateMachine {
 	}
 
 	prTidal { |time, gen|
-		var tidal = BreathPlanner.tidalPlan(character.params.lowLevel);
+		var tidal = BreathPlanner.tidalPlan(character.lowLevel);
 		SystemClock.schedAbs(time, {
 			if(gen == generation and: { character.freed.not } and: { state == \idle }) {
 				this.sendAt(time, BreathPlanner.tidalInMessages(tidal, this.rig.ids));
