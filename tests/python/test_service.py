@@ -389,7 +389,7 @@ def test_a_flood_of_groups_gets_busy_at_once_and_pings_are_still_answered(sideca
     pings: dict[int, float] = {}
     try:
         for n, offset in enumerate(offsets[1:]):
-            client.send_message(GroupRequest(FIRST_ID + n, 0, "flood", offset, 1.0, 0.0, "", "", 175.0, 1.0, ""))
+            client.send_message(GroupRequest(FIRST_ID + n, 0, "flood", offset, 1.0, 0.0, "", "", 175.0, 1.0, "", ""))
             if n % 500 == 250:
                 pings[2 * FIRST_ID + n] = time.monotonic()
                 client.send_message(Ping(2 * FIRST_ID + n, 0))
@@ -450,7 +450,7 @@ def test_a_hanging_engine_costs_one_bounded_wait(sidecar_factory):
     client.load_text("t", b"Please HANG now. Then speak normally.")
     started = time.monotonic()
     request_id = 4242
-    client.send_message(GroupRequest(request_id, 0, "t", 0, 3.0, 0.0, "", "", 175.0, 1.0, ""))
+    client.send_message(GroupRequest(request_id, 0, "t", 0, 3.0, 0.0, "", "", 175.0, 1.0, "", ""))
     assert client.ping(), "a ping is answered while a render hangs"
     reply = group_reply(client.wait_for(request_id, 10))
     elapsed = time.monotonic() - started

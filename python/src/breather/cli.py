@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from breather import __version__, cache, groups, speech, syllables, takes, tts
-from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_RATE, URGENCY_FACTOR
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_RATE, DEFAULT_STYLE, STYLES, URGENCY_FACTOR, check_style
 from breather.service import SidecarService, close_inherited_sockets, default_log_path, start_log
 from breather.texts import Inbox
 
@@ -69,6 +69,18 @@ def _markers(value: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(str(error)) from None
 
 
+def _style(value: str) -> str:
+    try:
+        return check_style(value)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def _style_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--style", type=_style, default=DEFAULT_STYLE, metavar="S",
+                        help=f"how breath groups are placed: {', '.join(STYLES)} (default {DEFAULT_STYLE})")
+
+
 def _language(value: str) -> str:
     try:
         syllables.check_language(value)
@@ -96,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     parse.add_argument("--markers", type=_markers, default=groups.DEFAULT_MARKERS, metavar="M",
                        help='pause markers in priority order, one character each, \\n for a line break (default "._")')
     parse.add_argument("--lang", type=_language, default="en", help="language (default en)")
+    _style_option(parse)
     parse.add_argument("--json", action="store_true", help="print one JSON array of groups")
 
     voices = commands.add_parser("voices", help="list the TTS engine's voices: id, name, languages")
@@ -128,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--set", action="append", default=[], type=_setting, metavar="name=value",
                         help="a BreathParams value, e.g. capacityLung=80 (repeatable)")
     render.add_argument("--stems", action="store_true", help="also keep NAME-stems.wav (sound, controls, speech)")
+    _style_option(render)
 
     finish = commands.add_parser("report", help="make the four files of a take from what BreatherRender wrote")
     finish.add_argument("work", metavar="WORK", help="the folder BreatherRender wrote into (with text.txt)")
@@ -211,7 +225,7 @@ def _run_syllables(args: argparse.Namespace) -> str:
 
 def _run_parse(args: argparse.Namespace) -> str:
     text = _read_text(args.file)
-    found = groups.breath_groups(text, args.syllables, args.urgency_limit, args.markers, args.lang)
+    found = groups.breath_groups(text, args.syllables, args.urgency_limit, args.markers, args.lang, args.style)
     if args.json:
         return json.dumps([g.as_dict() for g in found], ensure_ascii=False) + "\n"
     lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {g.brk:<4} {g.spoken}\n" for g in found]
@@ -310,7 +324,7 @@ def _run_render(args: argparse.Namespace) -> str:
             raise UsageError(f"{name} has nothing to say")
         texts.append((os.path.splitext(os.path.basename(name))[0] or "take", text))
     try:
-        files = takes.render(texts, Path(args.out), args.preset, args.set, args.stems)
+        files = takes.render(texts, Path(args.out), args.preset, args.set, args.stems, style=args.style)
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
     return "".join(f"{path}\n" for path in files)

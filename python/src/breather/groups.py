@@ -1,6 +1,12 @@
-"""Breath groups: the paper's text-parsing algorithm (Bernardet et al. 2017, Figure 3).
+"""Breath groups: where a character breathes, in one of three placement styles.
 
-A breath group is the stretch of text spoken on one breath. From a start offset:
+A breath group is the stretch of text spoken on one breath. ``style`` (``protocol.STYLES``)
+chooses how the groups are placed: ``paper``, the paper's algorithm exactly (below);
+``reading``, the new default, which breathes where a person reading aloud does; and
+``spontaneous``, which speaks longer and breathes off the boundaries more often. All three
+tile the text exactly, keep words whole and take linear time.
+
+The paper's style (Bernardet et al. 2017, Figure 3). From a start offset:
 
 1. step through the words until ``length_utterance`` syllables are reached;
 2. map that position back onto the original text (the end of the word that reached it);
@@ -41,18 +47,84 @@ What the paper leaves open, decided here:
 
 Parsing is linear in the text: the words, their syllables and the marker positions are
 indexed once (``TextIndex``), and each group is found by bisection in that index.
+
+The reading style. The paper breaks at the budget unless a marker lies close, so with the
+default markers only about half of its breaths fall at punctuation; people reading aloud
+breathe almost only at punctuation and clause boundaries (90% of pauses in news reading
+fall at punctuation, Pajupuu & Kerge 2006; Winkworth et al. 1994). ``reading`` looks at every
+word boundary from the group's start up to a hard ceiling of ``CEILING_FACTOR`` times the
+budget (the group never runs past it, except that a single word longer than that stays
+whole) and takes the one of lowest cost:
+
+    cost = STRENGTH_COST[strength]
+         + UNDER_COST * max(0, budget - s) / budget
+         + OVER_COST  * max(0, s - budget) / budget
+         + (SHORT_COST if s < SHORT_SHARE * budget and strength < PARAGRAPH else 0)
+
+where ``s`` is the group's syllables if it ends there. A tie goes to the earlier boundary.
+The strengths, from strongest (``boundary_strengths``):
+
+- ``PARAGRAPH``: a blank line follows the word (and the end of the text);
+- ``SENTENCE``: the word ends with ``. ! ? …`` (not after an abbreviation or an initial,
+  as for the paper's markers);
+- ``CLAUSE_MARK``: it ends with ``; :``, a dash, or a closing bracket or quote;
+- ``COMMA``: it ends with a comma;
+- ``PHRASE``: the next word starts a clause or a phrase: a conjunction, relative pronoun or
+  preposition of ``CLAUSE_WORDS`` for the language (en, de, fr, es); other languages have no
+  list and fall back to punctuation only;
+- ``WORD``: any other word boundary.
+
+Full-width and CJK punctuation counts as its ASCII counterpart, as for the markers. The
+configured markers still count: a word carrying one is at least a ``COMMA`` boundary (a
+"\n" marker makes every line break one). ``_`` forces a pause, when it is one of the
+markers: the group ends at the first ``_`` before the ceiling. ``urgencyLimit`` is the
+paper's own parameter and plays no part here: the ceiling and the costs take its place.
+
+The constants and why:
+
+- ``STRENGTH_COST`` 0, 0.1, 0.3, 0.45, 1.0, 1.6 (paragraph ... word): in units of the
+  budget's share, so a sentence end 0.35 budgets early (0.1 + 0.35) still beats a comma right
+  at the budget (0.45), a comma half a budget early (0.45 + 0.5) beats a clause word at the
+  budget (1.0), and a plain word boundary (1.6) loses to any punctuation within about a
+  budget's distance. Tuned on tests/python/data/prose.txt and examples/passage.txt: 94% and
+  100% of the breaths at punctuation (the target is 90%), groups of 13.4 syllables on average
+  with an SD of 3.4 to 4.4 at the default budget of 13.94 (the paper's style: SD 2.8).
+- ``UNDER_COST`` 1.0, ``OVER_COST`` 1.5: running over the budget costs more than stopping
+  short, because past it the speaker draws on the expiratory reserve (physiology.md).
+- ``CEILING_FACTOR`` 2: a group of twice the budget is about the most a reader says on one
+  breath; past it the breath must come, boundary or not.
+- ``SHORT_SHARE`` 0.3, ``SHORT_COST`` 1.0: a breath after a word or two ("Yes. |") wastes
+  the breath and sounds like a gasp; only a paragraph end makes it worthwhile.
+
+The ``break`` of a group in these styles names what it broke at: the punctuation (``.``,
+``!``, ``?``, ``…``, ``;``, ``:``, ``—``, ``,``; ``)`` for a closing bracket, ``"`` for a closing
+quote), ``\n`` for a paragraph end, a marker, ``_``, ``clause`` before a clause word, ``word``
+or ``end``. A break other than ``word``, ``clause`` and ``end`` is at punctuation.
+
+The spontaneous style. Spontaneous speech has longer breath groups than reading and more
+breaths at grammatically inappropriate places (Wang et al. 2010). ``spontaneous`` scales
+the budget by ``SPONTANEOUS_BUDGET_FACTOR`` (1.3) and places the groups as ``reading`` does,
+except that a share of them, ``SPONTANEOUS_OFF_BOUNDARY`` (20%), breaks at the plain word
+boundary nearest the scaled budget instead: a hesitation breath. Which groups those are
+follows from a hash of the group's start offset (CRC-32), so the same text always gives
+the same groups, with no random generator to seed.
+
+Both styles look at each word boundary of a group's window once; a window spans at most
+twice the budget and the next group starts inside it, so the work stays linear in the text.
+The boundary strengths are computed once per index, on first use.
 """
 
 from __future__ import annotations
 
 import bisect
 import re
+import zlib
 from array import array
 from dataclasses import asdict, dataclass
 from itertools import accumulate
 
 from breather import normalize, syllables
-from breather.protocol import DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE, STYLES, URGENCY_FACTOR
 from breather.syllables import SYLLABIC_CHARS
 
 DEFAULT_MARKERS: tuple[str, ...] = (".", "_")
@@ -77,6 +149,41 @@ _INITIAL = re.compile(f"(?![{SYLLABIC_CHARS}])[^\\W\\d_]\\.")  # "J." but not "�
 _PICTOGRAPHS = "\U0001f000-\U0001faff\u2300-\u23ff\u25a0-\u25ff\u2600-\u27bf\u2b00-\u2bff"
 _EMOJI_MARKS = "\ufe0e\ufe0f\u20e3\U000e0020-\U000e007f"  # variation selectors, keycap, tags
 _UNSPOKEN = re.compile(f"[{_PICTOGRAPHS}](?:[{_EMOJI_MARKS}]|\u200d[{_PICTOGRAPHS}])*|[{_EMOJI_MARKS}]")
+
+# Boundary strengths of the reading and spontaneous styles, weakest first (the module's text).
+WORD, PHRASE, COMMA, CLAUSE_MARK, SENTENCE, PARAGRAPH = range(6)
+STRENGTH_COST = (1.6, 1.0, 0.45, 0.3, 0.1, 0.0)  # by strength, in budget shares: see the module's text
+UNDER_COST = 1.0  # per budget share short of the budget
+OVER_COST = 1.5  # per budget share over it: the expiratory reserve is drawn on
+CEILING_FACTOR = 2.0  # the hard ceiling, in budgets
+SHORT_SHARE = 0.3  # a group shorter than this share of the budget...
+SHORT_COST = 1.0  # ...costs this much more, unless it ends a paragraph
+SPONTANEOUS_BUDGET_FACTOR = 1.3  # spontaneous breath groups are longer than read ones
+SPONTANEOUS_OFF_BOUNDARY = 0.20  # the share of spontaneous breaths at a plain word boundary
+_SENTENCE_MARKS = frozenset(".!?…")
+_CLAUSE_MARKS = frozenset(";:—–-")
+_BRACKET_CLOSERS = frozenset(")]}）］｝」』】〕〉》〗〙")
+_QUOTE_CLOSERS = frozenset("\"”»〟＂")  # not "'" or "’", which end words as apostrophes too
+# Words that start a clause or a phrase, lower case: coordinating and subordinating
+# conjunctions, relative pronouns and the common prepositions. A reader may breathe before
+# them; the breath then comes between two phrases, not inside one.
+CLAUSE_WORDS: dict[str, frozenset[str]] = {
+    "en": frozenset("""and but or nor so yet because although though while whereas since unless until
+        which who whom whose where when whether that if after before as about above across against along
+        among around at behind below beneath beside between beyond by during for from in inside into near
+        of off on onto out outside over through throughout to toward towards under underneath upon with
+        within without""".split()),
+    "de": frozenset("""und aber oder denn sondern doch weil obwohl obgleich während da damit dass daß ob
+        wenn als bevor nachdem bis seit sobald solange welcher welche welches der die das dem den deren
+        dessen wo auf aus bei mit nach von zu an in über unter vor hinter neben zwischen durch für gegen
+        ohne um trotz wegen""".split()),
+    "fr": frozenset("""et mais ou donc or ni car parce puisque quand lorsque si comme bien qui que quoi
+        dont où afin pendant avant après depuis dans sur sous avec sans pour par chez entre vers contre
+        malgré selon jusqu""".split()),
+    "es": frozenset("""y e o u pero sino ni porque aunque pues mientras cuando si como que quien quienes
+        cual cuales cuyo donde después antes a ante bajo con contra de desde durante en entre hacia hasta
+        mediante para por según sin sobre tras""".split()),
+}
 
 
 @dataclass(frozen=True)
@@ -126,6 +233,7 @@ class TextIndex:
 
     def __init__(self, text: str, markers: tuple[str, ...] = DEFAULT_MARKERS, lang: str = "en"):
         syllables.check_language(lang)
+        self._strengths: bytearray | None = None  # boundary_strengths(), on first use
         self.text = text
         self.markers = markers
         self.lang = lang
@@ -175,13 +283,31 @@ class TextIndex:
         nxt = word + 1
         return self.word_starts[nxt] if nxt < len(self.word_starts) else len(self.text)
 
-    def next_group(self, start: int, length_utterance: float, urgency_limit: float) -> BreathGroup:
-        """The breath group that starts at character offset ``start``."""
+    def next_group(self, start: int, length_utterance: float, urgency_limit: float,
+                   style: str = "paper") -> BreathGroup:
+        """The breath group that starts at character offset ``start``, placed in ``style``."""
+        if style == "paper":
+            return self.paper_group(start, length_utterance, urgency_limit)
+        if style == "reading":
+            return self.placed_group(start, length_utterance, off_boundary=False)
+        if style == "spontaneous":
+            share = (zlib.crc32(start.to_bytes(8, "little")) % 10_000) / 10_000
+            return self.placed_group(start, SPONTANEOUS_BUDGET_FACTOR * length_utterance,
+                                     off_boundary=share < SPONTANEOUS_OFF_BOUNDARY)
+        raise ValueError(f"unknown style {style!r}; use one of {', '.join(STYLES)}")
+
+    def _check_start(self, start: int) -> int:
+        """The index of the first word of a group starting at ``start``, or ValueError."""
         if not 0 <= start < len(self.text):
             raise ValueError(f"offset {start} is outside the text (length {len(self.text)})")
         first = self.word_at(start)
         if first > 0 and self.boundary_after(first - 1) != start:
             raise ValueError(f"offset {start} is not a group boundary (inside a word or its trailing space)")
+        return first
+
+    def paper_group(self, start: int, length_utterance: float, urgency_limit: float) -> BreathGroup:
+        """The paper's breath group that starts at character offset ``start``."""
+        first = self._check_start(start)
         if first == len(self.word_starts):
             return self._group(start, len(self.text), first, first, "end")
         # Step 1: the first word at which the syllable count reaches the budget.
@@ -197,6 +323,124 @@ class TextIndex:
             if word is not None:
                 return self._finish(start, first, word, marker)
         return self._finish(start, first, reach, "word")
+
+    def placed_group(self, start: int, budget: float, off_boundary: bool) -> BreathGroup:
+        """The group at ``start`` ending at the boundary of lowest cost (the module's text);
+        with ``off_boundary``, at the plain word boundary nearest the budget instead."""
+        first = self._check_start(start)
+        words = len(self.word_starts)
+        if first == words:
+            return self._group(start, len(self.text), first, first, "end")
+        base = self.cumulative[first]
+        if self.cumulative[words] - base <= budget:
+            return self._group(start, len(self.text), first, words, "end")
+        strengths = self.boundary_strengths()
+        # The last word that keeps the group within the ceiling; the first word always goes.
+        ceiling = bisect.bisect_right(self.cumulative, base + CEILING_FACTOR * budget, lo=first + 1) - 2
+        ceiling = min(max(ceiling, first), words - 1)
+        # A "_" forces a pause: the group ends there or at a better boundary before it.
+        forced = self._first_marker("_", first, ceiling)
+        if forced is not None:
+            ceiling = forced
+        best, best_cost = first, float("inf")
+        cumulative = self.cumulative
+        if off_boundary:
+            for word in range(first, ceiling + 1):
+                if strengths[word] == WORD:
+                    cost = abs(cumulative[word + 1] - base - budget)
+                    if cost < best_cost:
+                        best, best_cost = word, cost
+            if best_cost < float("inf"):
+                return self._finish(start, first, best, "word")
+        short = SHORT_SHARE * budget
+        for word in range(first, ceiling + 1):
+            strength = PARAGRAPH if word == forced else strengths[word]
+            said = cumulative[word + 1] - base
+            cost = STRENGTH_COST[strength]
+            if said < budget:
+                cost += UNDER_COST * (budget - said) / budget
+                if said < short and strength < PARAGRAPH:
+                    cost += SHORT_COST
+            else:
+                cost += OVER_COST * (said - budget) / budget
+            if cost < best_cost:
+                best, best_cost = word, cost
+        label = "_" if best == forced else self._break_label(best, strengths[best])
+        return self._finish(start, first, best, label)
+
+    def _first_marker(self, marker: str, first: int, last: int) -> int | None:
+        """The first word from ``first`` to ``last`` carrying ``marker``, if it is a marker."""
+        words = self.marker_words.get(marker)
+        if words is None:
+            return None
+        at = bisect.bisect_left(words, first)
+        return words[at] if at < len(words) and words[at] <= last else None
+
+    def boundary_strengths(self) -> bytearray:
+        """The strength of the boundary after every word (the module's text), computed once."""
+        if self._strengths is None:
+            self._strengths = self._compute_strengths()
+        return self._strengths
+
+    def _compute_strengths(self) -> bytearray:
+        text, starts, ends = self.text, self.word_starts, self.word_ends
+        count = len(starts)
+        clause_words = CLAUSE_WORDS.get(self.lang.lower().replace("_", "-").split("-")[0], frozenset())
+        strengths = bytearray(count)
+        for i in range(count):
+            a, b = starts[i], ends[i]
+            gap_end = starts[i + 1] if i + 1 < count else len(text)
+            gap = text[b:gap_end]
+            if i + 1 == count or gap.count("\n") >= 2 or gap.count("\r") >= 2:
+                strengths[i] = PARAGRAPH
+                continue
+            token = text[a:b]
+            strength = self._punctuation_strength(token, i)
+            if strength < PHRASE and clause_words:
+                following = text[starts[i + 1]:ends[i + 1]].lstrip(_OPENERS).lower()
+                head = following.split("'")[0].split("’")[0]  # "qu'il", "jusqu'à"
+                if following.rstrip(".,;:!?…\"”»)") in clause_words or head in clause_words:
+                    strength = PHRASE
+            strengths[i] = strength
+        for marked in self.marker_words.values():
+            for i in marked:
+                strengths[i] = max(strengths[i], COMMA)
+        return strengths
+
+    def _punctuation_strength(self, token: str, i: int) -> int:
+        bare = token.rstrip(_CLOSERS)
+        last = MARKER_EQUIVALENTS.get(bare[-1:], bare[-1:])
+        if last in _SENTENCE_MARKS:
+            if last == "." and self._is_abbreviation(bare, i):
+                return WORD
+            return SENTENCE
+        if last in _CLAUSE_MARKS:
+            return CLAUSE_MARK
+        if last == ",":
+            return COMMA
+        if bare != token and (token[-1] in _BRACKET_CLOSERS or token[-1] in _QUOTE_CLOSERS):
+            return CLAUSE_MARK
+        return WORD
+
+    def _break_label(self, word: int, strength: int) -> str:
+        """What a placed group broke at, for its ``break`` (the module's text)."""
+        if strength == PARAGRAPH:
+            return "\n"
+        if strength == PHRASE:
+            return "clause"
+        if strength == WORD:
+            return "word"
+        token = self.text[self.word_starts[word]:self.word_ends[word]]
+        bare = token.rstrip(_CLOSERS)
+        last = MARKER_EQUIVALENTS.get(bare[-1:], bare[-1:])
+        if last in ALLOWED_MARKERS:
+            return "—" if last == "–" else last
+        if token[-1] in _BRACKET_CLOSERS:
+            return ")"
+        if token[-1] in _QUOTE_CLOSERS:
+            return '"'
+        marker = next((m for m in self.markers if self._first_marker(m, word, word) is not None), None)
+        return marker if marker is not None else "word"
 
     def _nearest_marker(self, marker: str, first: int, reach: int, limit: float) -> int | None:
         """The word carrying ``marker`` nearest to the end of word ``reach``, within the limit."""
@@ -233,11 +477,15 @@ def breath_groups(
     urgency_limit: float | None = None,
     markers: tuple[str, ...] = DEFAULT_MARKERS,
     lang: str = "en",
+    style: str = "paper",
 ) -> list[BreathGroup]:
-    """All breath groups of a text, in order; they tile it exactly.
+    """All breath groups of a text, in order, placed in ``style``; they tile it exactly.
 
-    ``urgency_limit`` defaults to the paper's rule, ``URGENCY_FACTOR`` times the budget.
+    ``urgency_limit`` defaults to the paper's rule, ``URGENCY_FACTOR`` times the budget (only
+    ``paper`` uses it).
     """
+    if style not in STYLES:
+        raise ValueError(f"unknown style {style!r}; use one of {', '.join(STYLES)}")
     if urgency_limit is None:
         urgency_limit = default_urgency_limit(length_utterance)
     check_budget(length_utterance, urgency_limit)
@@ -245,7 +493,7 @@ def breath_groups(
     groups: list[BreathGroup] = []
     offset = 0
     while offset < len(text):
-        group = index.next_group(offset, length_utterance, urgency_limit)
+        group = index.next_group(offset, length_utterance, urgency_limit, style)
         groups.append(group)
         offset = group.end
     return groups

@@ -208,6 +208,7 @@ class GroupRequest(Request):
     rate: float
     volume: float
     voice: str
+    style: str  # a placement style of STYLES, "" for DEFAULT_STYLE
 
 
 @osc_message("/breather/pong")
@@ -286,6 +287,22 @@ def describe() -> dict[str, Any]:
         "statuses": [status.value for status in Status],
         "states": {state.label: state.value for state in State},
     }
+
+
+# How breath groups are placed (groups.py says how each works): "paper" is the paper's
+# algorithm exactly, "reading" breathes at the best boundary near the budget, as a person
+# reading aloud does, and "spontaneous" speaks longer and breathes off boundaries more often.
+STYLES: tuple[str, ...] = ("paper", "reading", "spontaneous")
+DEFAULT_STYLE = "reading"
+
+
+def check_style(style: str) -> str:
+    """The style a request or option names ("" is DEFAULT_STYLE), or ValueError naming the known ones."""
+    if style == "":
+        return DEFAULT_STYLE
+    if style not in STYLES:
+        raise ValueError(f"unknown style {style[:40]!r}; use one of {', '.join(STYLES)}")
+    return style
 
 
 # The paper's urgencyLimit defaults to twice the syllable budget (BreathParams.lowLevel).

@@ -62,6 +62,7 @@ from breather.protocol import (
     TextForgotten,
     TextLoad,
     TextOk,
+    check_style,
     parse_request,
 )
 from breather.speech import SpeechRenderer
@@ -209,6 +210,7 @@ class SidecarService:
             check_language(request.lang or "en")
             settings = VoiceSettings(request.rate, request.volume, request.voice)
             settings.check()
+            style = check_style(request.style)
         except ValueError as error:
             raise RequestError(ErrorCode.BAD_REQUEST, str(error)) from None
         if request.length_utterance > MAX_SYLLABLES:
@@ -223,7 +225,7 @@ class SidecarService:
                                "ask again when one has come back")
         self._refusing = False
         try:
-            self.pool.submit(self._answer_group, to, request, held, markers, settings)
+            self.pool.submit(self._answer_group, to, request, held, markers, style, settings)
         except RuntimeError:  # the pool is shutting down
             self._group_slots.release()
             raise
@@ -236,10 +238,10 @@ class SidecarService:
 
     # --- groups, on the workers ----------------------------------------------------------
     def _answer_group(self, to: tuple[str, int], request: GroupRequest, held: HeldText,
-                      markers: tuple[str, ...], settings: VoiceSettings) -> None:
+                      markers: tuple[str, ...], style: str, settings: VoiceSettings) -> None:
         reply: Message
         try:
-            reply = self._group_reply(request, held, markers, settings)
+            reply = self._group_reply(request, held, markers, style, settings)
         except RequestError as error:
             reply = ErrorReply(request.id, error.code, f"{request.ADDRESS}: {error}")
         except Exception as error:  # noqa: BLE001
@@ -249,10 +251,10 @@ class SidecarService:
             self._group_slots.release()
         self._send(to, reply)
 
-    def _group_reply(self, request: GroupRequest, held: HeldText, markers: tuple[str, ...],
+    def _group_reply(self, request: GroupRequest, held: HeldText, markers: tuple[str, ...], style: str,
                      settings: VoiceSettings) -> GroupReply:
         group, start, end = self.store.group_at(held, request.offset, request.length_utterance,
-                                                request.urgency_limit, markers, request.lang or "en")
+                                                request.urgency_limit, markers, request.lang or "en", style)
         rendered = self.renderer.render(group.spoken, group.syllables, settings, pin=request.text_id)
         return GroupReply(request.id, request.text_id, rendered.status, start, end, group.syllables, group.brk,
                           group.spoken, rendered.path, float(rendered.duration), float(rendered.speech_start),

@@ -29,6 +29,7 @@ from pathlib import Path
 import platformdirs
 
 from breather import report
+from breather.protocol import DEFAULT_STYLE, check_style
 
 # The file that marks a folder as Breather's class library.
 _LIBRARY_MARK = Path("classes") / "Breather.sc"
@@ -166,9 +167,14 @@ def _move_into_place(out: Path, paths: list[Path]) -> list[Path]:
 
 
 def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[tuple[str, float]],
-           stems: bool = False, sidecar_port: int | None = None) -> list[Path]:
+           stems: bool = False, sidecar_port: int | None = None, style: str = DEFAULT_STYLE) -> list[Path]:
     """Render each (name, text) offline into out/NAME.wav, -frames.csv, -breaths.json and .png,
-    all in one sclang session. Nothing is moved into `out` unless every take worked."""
+    all in one sclang session, the breath groups placed in `style` (render.scd reads it from
+    $BREATHER_STYLE). Nothing is moved into `out` unless every take worked."""
+    try:
+        style = check_style(style)
+    except ValueError as error:
+        raise TakeError(str(error), 2) from None
     names = [name for name, _ in texts]
     if len(set(names)) != len(names):
         twice = sorted(n for n in names if names.count(n) > 1)[0]
@@ -188,7 +194,8 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
         (work / "jobs.tsv").write_text("".join(jobs))
         env = {"BREATHER_JOBS": str(work / "jobs.tsv"), "BREATHER_PRESET": preset,
                "BREATHER_SET": ";".join(f"{k}={v!r}" for k, v in settings),
-               "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0"}
+               "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0",
+               "BREATHER_STYLE": style}
         # While sclang runs: the sidecar starts (the two take about as long), and the
         # plotting library loads (it takes as long as the plot).
         threading.Thread(target=report.load_plotting, daemon=True).start()

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from breather.groups import BreathGroup, TextIndex
-from breather.protocol import MAX_TEXT_BYTES, ErrorCode, RequestError
+from breather.protocol import DEFAULT_STYLE, MAX_TEXT_BYTES, ErrorCode, RequestError
 
 MAX_TEXT_ID = 128
 # One byte offset kept per this many characters: 8 bytes of table per 1024 characters, and
@@ -205,14 +205,14 @@ class HeldText:
         raise RequestError(ErrorCode.BAD_OFFSET, f"byte offset {byte_offset} falls inside a character")
 
     def group_at(self, byte_offset: int, length_utterance: float, urgency_limit: float,
-                 markers: tuple[str, ...], lang: str) -> tuple[BreathGroup, int, int]:
-        """The group starting at a byte offset, with its byte start and end."""
+                 markers: tuple[str, ...], lang: str, style: str = DEFAULT_STYLE) -> tuple[BreathGroup, int, int]:
+        """The group starting at a byte offset, placed in ``style``, with its byte start and end."""
         if not 0 <= byte_offset < self.length:
             raise RequestError(ErrorCode.BAD_OFFSET,
                                f"byte offset {byte_offset} is outside the text ({self.length} bytes)")
         start = self.char_offset(byte_offset)
         try:
-            group = self.index(markers, lang).next_group(start, length_utterance, urgency_limit)
+            group = self.index(markers, lang).next_group(start, length_utterance, urgency_limit, style)
         except ValueError:  # the only one left: not a boundary (range and budget were checked)
             raise RequestError(ErrorCode.BAD_OFFSET, f"byte offset {byte_offset} is not a group boundary (it "
                                "falls inside a word or the white space after it)") from None
@@ -262,9 +262,9 @@ class TextStore:
         return held
 
     def group_at(self, held: HeldText, byte_offset: int, length_utterance: float, urgency_limit: float,
-                 markers: tuple[str, ...], lang: str) -> tuple[BreathGroup, int, int]:
+                 markers: tuple[str, ...], lang: str, style: str = DEFAULT_STYLE) -> tuple[BreathGroup, int, int]:
         """``held.group_at``, then the bound kept: a new index takes memory."""
-        found = held.group_at(byte_offset, length_utterance, urgency_limit, markers, lang)
+        found = held.group_at(byte_offset, length_utterance, urgency_limit, markers, lang, style)
         self.trim()
         return found
 
