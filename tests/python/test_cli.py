@@ -39,7 +39,8 @@ def test_parse_json_tiles_the_file():
 
 def test_parse_reads_stdin_and_takes_options():
     text = b"One, two; three. Four_ five six seven eight nine ten."
-    result = run("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._", "-", stdin=text)
+    result = run("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._", "--style", "paper",
+                 "-", stdin=text)
     assert result.returncode == 0, result.stderr
     groups = json.loads(result.stdout)
     # The budget is reached at "three."; "," is 12 characters back, past the limit, and
@@ -88,8 +89,8 @@ def test_parse_defaults_are_the_protocol_budget_and_urgency_rule():
     """The default budget is BreathParams' lengthUtterance (13.94, not 14) and the urgency
     limit URGENCY_FACTOR times it: a "." 28 characters ahead is just out of reach."""
     text = "cat " * 20 + "at. more words here."
-    default = json.loads(run("parse", "--json", "-", stdin=text.encode()).stdout)
-    expected = breath_groups(text, DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR * DEFAULT_LENGTH_UTTERANCE)
+    default = json.loads(run("parse", "--json", "--style", "paper", "-", stdin=text.encode()).stdout)
+    expected = breath_groups(text, DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR * DEFAULT_LENGTH_UTTERANCE, style="paper")
     assert [(g["start"], g["end"], g["break"]) for g in default] == [(g.start, g.end, g.brk) for g in expected]
     assert default[0]["break"] == "word"
     old = run("parse", "--json", "--syllables", "14", "--urgency-limit", "28", "-", stdin=text.encode())

@@ -8,6 +8,7 @@ the groups that ``breather parse --json`` printed before placement styles existe
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 from typing import Any
@@ -24,10 +25,12 @@ FILE_TEXTS = {"prose": ROOT / "tests" / "python" / "data" / "prose.txt", "passag
 
 
 def _short_texts() -> dict[str, str]:
-    namespace: dict[str, Any] = {}
-    source = (GOLDEN / "regenerate.py").read_text(encoding="utf-8")
-    exec(compile(source, "regenerate.py", "exec"), namespace)  # only its definitions: main() is not called
-    texts: dict[str, str] = namespace["SHORT_TEXTS"]
+    """The short texts, as the regenerating script defines them (importing it runs nothing)."""
+    spec = importlib.util.spec_from_file_location("golden_regenerate", GOLDEN / "regenerate.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    texts: dict[str, str] = module.SHORT_TEXTS
     return texts
 
 

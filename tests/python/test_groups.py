@@ -1,4 +1,8 @@
-"""The breath-group parser: the paper's algorithm, and the groups tiling the text."""
+"""The breath-group parser: the paper's algorithm, and the groups tiling the text.
+
+Every test here is of the ``paper`` style: ``breath_groups`` below is the library's with
+``style="paper"``. The other styles are tested in test_styles.py.
+"""
 
 import re
 import unicodedata
@@ -7,10 +11,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from breather.groups import DEFAULT_MARKERS, TextIndex, breath_groups, parse_markers, spoken_text
+from breather import groups as parser
+from breather.groups import DEFAULT_MARKERS, BreathGroup, TextIndex, parse_markers, spoken_text
 from breather.syllables import SYLLABIC_CHARS
 
 CJK_SYLLABLE = re.compile(f"[{SYLLABIC_CHARS}]")
+
+def breath_groups(text: str, *args, **kwargs) -> list[BreathGroup]:
+    return parser.breath_groups(text, *args, style="paper", **kwargs)
+
 
 PAPER_EXAMPLE = "Hello there. I was wondering_ whether you could help me."
 
@@ -164,7 +173,7 @@ def test_next_group_from_an_offset_matches_the_whole_parse():
     whole = breath_groups(text, 6, 12)
     index = TextIndex(text)
     for g in whole:
-        assert index.next_group(g.start, 6, 12) == g
+        assert index.next_group(g.start, 6, 12, "paper") == g
     with pytest.raises(ValueError, match="not a group boundary"):
         index.next_group(2, 6, 12)
     with pytest.raises(ValueError, match="outside"):

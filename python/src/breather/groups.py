@@ -124,7 +124,7 @@ from dataclasses import asdict, dataclass
 from itertools import accumulate
 
 from breather import normalize, syllables
-from breather.protocol import DEFAULT_LENGTH_UTTERANCE, STYLES, URGENCY_FACTOR
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_STYLE, STYLES, URGENCY_FACTOR
 from breather.syllables import SYLLABIC_CHARS
 
 DEFAULT_MARKERS: tuple[str, ...] = (".", "_")
@@ -284,7 +284,7 @@ class TextIndex:
         return self.word_starts[nxt] if nxt < len(self.word_starts) else len(self.text)
 
     def next_group(self, start: int, length_utterance: float, urgency_limit: float,
-                   style: str = "paper") -> BreathGroup:
+                   style: str = DEFAULT_STYLE) -> BreathGroup:
         """The breath group that starts at character offset ``start``, placed in ``style``."""
         if style == "paper":
             return self.paper_group(start, length_utterance, urgency_limit)
@@ -477,7 +477,7 @@ def breath_groups(
     urgency_limit: float | None = None,
     markers: tuple[str, ...] = DEFAULT_MARKERS,
     lang: str = "en",
-    style: str = "paper",
+    style: str = DEFAULT_STYLE,
 ) -> list[BreathGroup]:
     """All breath groups of a text, in order, placed in ``style``; they tile it exactly.
 
