@@ -39,8 +39,8 @@ def test_parse_json_tiles_the_file():
 
 def test_parse_reads_stdin_and_takes_options():
     text = b"One, two; three. Four_ five six seven eight nine ten."
-    result = run("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._", "--style", "paper",
-                 "-", stdin=text)
+    result = run("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._",
+                 "--style", "paper", "-", stdin=text)
     assert result.returncode == 0, result.stderr
     groups = json.loads(result.stdout)
     # The budget is reached at "three."; "," is 12 characters back, past the limit, and

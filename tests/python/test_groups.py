@@ -13,12 +13,14 @@ from hypothesis import strategies as st
 
 from breather import groups as parser
 from breather.groups import DEFAULT_MARKERS, BreathGroup, TextIndex, parse_markers, spoken_text
+from breather.protocol import DEFAULT_LENGTH_UTTERANCE
 from breather.syllables import SYLLABIC_CHARS
 
 CJK_SYLLABLE = re.compile(f"[{SYLLABIC_CHARS}]")
 
-def breath_groups(text: str, *args, **kwargs) -> list[BreathGroup]:
-    return parser.breath_groups(text, *args, style="paper", **kwargs)
+def breath_groups(text: str, length_utterance: float = DEFAULT_LENGTH_UTTERANCE, urgency_limit: float | None = None,
+                  markers: tuple[str, ...] = DEFAULT_MARKERS, lang: str = "en") -> list[BreathGroup]:
+    return parser.breath_groups(text, length_utterance, urgency_limit, markers, lang, style="paper")
 
 
 PAPER_EXAMPLE = "Hello there. I was wondering_ whether you could help me."
