@@ -228,7 +228,9 @@ def _run_parse(args: argparse.Namespace) -> str:
     found = groups.breath_groups(text, args.syllables, args.urgency_limit, args.markers, args.lang, args.style)
     if args.json:
         return json.dumps([g.as_dict() for g in found], ensure_ascii=False) + "\n"
-    lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {g.brk:<4} {g.spoken}\n" for g in found]
+    # A line break ("\n", a paragraph end or the marker) is shown as \n: one group, one line.
+    shown = [g.brk.replace("\n", "\\n") for g in found]
+    lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {brk:<4} {g.spoken}\n" for g, brk in zip(found, shown, strict=True)]
     return "".join(lines)
 
 

@@ -174,8 +174,7 @@ CLAUSE_WORDS: dict[str, frozenset[str]] = {
         of off on onto out outside over through throughout to toward towards under underneath upon with
         within without""".split()),
     "de": frozenset("""und aber oder denn sondern doch weil obwohl obgleich während da damit dass daß ob
-        wenn als bevor nachdem bis seit sobald solange welcher welche welches der die das dem den deren
-        dessen wo auf aus bei mit nach von zu an in über unter vor hinter neben zwischen durch für gegen
+        wenn als bevor nachdem bis seit sobald solange welcher welche welches deren dessen wo auf aus bei mit nach von zu an in über unter vor hinter neben zwischen durch für gegen
         ohne um trotz wegen""".split()),
     "fr": frozenset("""et mais ou donc or ni car parce puisque quand lorsque si comme bien qui que quoi
         dont où afin pendant avant après depuis dans sur sous avec sans pour par chez entre vers contre
@@ -424,7 +423,8 @@ class TextIndex:
 
     def _break_label(self, word: int, strength: int) -> str:
         """What a placed group broke at, for its ``break`` (the module's text)."""
-        if strength == PARAGRAPH:
+        last_word = word + 1 == len(self.word_starts)
+        if strength == PARAGRAPH and not last_word:
             return "\n"
         if strength == PHRASE:
             return "clause"
@@ -440,7 +440,7 @@ class TextIndex:
         if token[-1] in _QUOTE_CLOSERS:
             return '"'
         marker = next((m for m in self.markers if self._first_marker(m, word, word) is not None), None)
-        return marker if marker is not None else "word"
+        return marker if marker is not None else "end" if last_word else "word"
 
     def _nearest_marker(self, marker: str, first: int, reach: int, limit: float) -> int | None:
         """The word carrying ``marker`` nearest to the end of word ``reach``, within the limit."""
