@@ -183,7 +183,7 @@ def test_parse_takes_a_style() -> None:
     assert len(result.stdout.decode().splitlines()) == len(breath_groups(PASSAGE, style="spontaneous"))
 
 
-def test_the_service_places_groups_in_the_style_asked_for(sidecar_factory) -> None:  # type: ignore[no-untyped-def]
+def test_the_service_places_groups_in_the_style_asked_for(sidecar_factory) -> None:
     car = sidecar_factory()
     client = OscClient(car.port)
     try:

@@ -230,7 +230,8 @@ def _run_parse(args: argparse.Namespace) -> str:
         return json.dumps([g.as_dict() for g in found], ensure_ascii=False) + "\n"
     # A line break ("\n", a paragraph end or the marker) is shown as \n: one group, one line.
     shown = [g.brk.replace("\n", "\\n") for g in found]
-    lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {brk:<4} {g.spoken}\n" for g, brk in zip(found, shown, strict=True)]
+    lines = [f"{g.start:>7} {g.end:>7} {g.syllables:>3} {brk:<4} {g.spoken}\n"
+             for g, brk in zip(found, shown, strict=True)]
     return "".join(lines)
 
 

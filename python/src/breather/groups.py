@@ -174,7 +174,8 @@ CLAUSE_WORDS: dict[str, frozenset[str]] = {
         of off on onto out outside over through throughout to toward towards under underneath upon with
         within without""".split()),
     "de": frozenset("""und aber oder denn sondern doch weil obwohl obgleich während da damit dass daß ob
-        wenn als bevor nachdem bis seit sobald solange welcher welche welches deren dessen wo auf aus bei mit nach von zu an in über unter vor hinter neben zwischen durch für gegen
+        wenn als bevor nachdem bis seit sobald solange welcher welche welches deren dessen wo
+        auf aus bei mit nach von zu an in über unter vor hinter neben zwischen durch für gegen
         ohne um trotz wegen""".split()),
     "fr": frozenset("""et mais ou donc or ni car parce puisque quand lorsque si comme bien qui que quoi
         dont où afin pendant avant après depuis dans sur sous avec sans pour par chez entre vers contre
