@@ -2,7 +2,7 @@
 
 Renders (offline, ``breather render``) texts of four genres — narrative (the demo passage),
 news, dialogue and a long-sentence classic (tests/python/data/genres/) — once for each style
-that ``breather render --style`` accepts (only the default when it has no such option), and
+in breather.protocol.STYLES, and
 prints, per style and genre, the five figures of the take's NAME-stats.json beside the
 targets from the literature that issue 8 sets for reading:
 
@@ -32,6 +32,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from breather.protocol import DEFAULT_STYLE, STYLES
+
 HERE = Path(__file__).parent
 BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 GENRES = {
@@ -43,7 +45,6 @@ GENRES = {
 # One style's renders (four texts of 100-200 words, TTS included) take seconds; this bounds
 # a hung render, so that the benchmark always ends.
 RENDER_LIMIT = 300
-DEFAULT_STYLE = "(default)"
 
 
 def met(low: float | None, high: float | None) -> Callable[[float | None], str]:
@@ -90,30 +91,13 @@ def _both(a: str, b: str) -> str:
 
 
 def styles() -> list[str]:
-    """The values ``breather render --style`` accepts, from its help; [DEFAULT_STYLE] without one."""
-    result = subprocess.run([BREATHER, "render", "--help"], capture_output=True, text=True, timeout=60)
-    help_text = " ".join(result.stdout.split())
-    if "--style" not in help_text:
-        return [DEFAULT_STYLE]
-    choices = re.search(r"--style \{([^}]*)\}", help_text)
-    if choices:
-        return [c.strip() for c in choices.group(1).split(",") if c.strip()]
-    from breather import cli  # the option takes a metavar: its choices are in the parser
-
-    parser = cli.build_parser()
-    commands = next(a for a in parser._actions if a.dest == "command")
-    render = commands.choices["render"]  # type: ignore[index]
-    style = next(a for a in render._actions if "--style" in a.option_strings)
-    if not style.choices:
-        raise SystemExit("breather render --style names no choices: cannot tell which styles to run")
-    return [str(c) for c in style.choices]
+    """Every placement style, the default first (breather.protocol holds the list)."""
+    return [DEFAULT_STYLE, *(s for s in STYLES if s != DEFAULT_STYLE)]
 
 
 def render_style(style: str, out: Path) -> dict[str, dict[str, Any]]:
     """Render every genre in one session; each genre's NAME-stats.json."""
-    command = [BREATHER, "render", *(str(p) for p in GENRES.values()), "--out", str(out)]
-    if style != DEFAULT_STYLE:
-        command += ["--style", style]
+    command = [BREATHER, "render", *(str(p) for p in GENRES.values()), "--out", str(out), "--style", style]
     try:
         result = subprocess.run(command, capture_output=True, text=True, timeout=RENDER_LIMIT)
     except subprocess.TimeoutExpired:
