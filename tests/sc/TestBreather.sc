@@ -97,6 +97,7 @@ TestBreather : BreatherTest {
 		var text = "The first breath group is spoken with the default budget of about fourteen syllables, "
 			"and then every later one must be much shorter, since the budget drops to four syllables right away.";
 		if(b.isNil) { ^this };
+		b.style = \paper;  // its groups keep to the budget exactly; reading may go up to twice it
 		b.addDependant({ |who, what, g|
 			if(what == \group) {
 				groups.add(g);
