@@ -27,6 +27,11 @@ def test_the_checkout_is_found_from_an_editable_install():
     assert takes.find_sc_dir({}) == ROOT / "sc" / "Breather"
 
 
+def test_the_demo_passage_is_the_checkouts():
+    assert takes.default_passage() == ROOT / "examples" / "passage.txt"
+    assert takes.default_passage().is_file()
+
+
 def test_breather_sc_dir_comes_first_and_is_checked(tmp_path):
     library = make_library(tmp_path / "mine")
     assert takes.find_sc_dir({"BREATHER_SC_DIR": str(library)}) == library

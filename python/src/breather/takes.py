@@ -244,8 +244,9 @@ def _check_plotting() -> None:
 
 
 def default_passage() -> Path:
-    """examples/passage.txt beside the class library, what ``breather demo`` says by default."""
-    return find_sc_dir().parent / "examples" / "passage.txt"
+    """examples/passage.txt of the checkout around the quark (sc/Breather), what ``breather demo``
+    says by default."""
+    return find_sc_dir().parents[1] / "examples" / "passage.txt"
 
 
 @contextlib.contextmanager
