@@ -4,15 +4,13 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from commands import BREATHER
 
 HERE = Path(__file__).parent
-BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 
 
 class Sidecar:

@@ -1,17 +1,16 @@
 """The breather command line, run as a real process: output and bad input."""
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from commands import BREATHER
 
 from breather.groups import breath_groups
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR
 
-BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 PASSAGE = Path(__file__).parents[2] / "examples" / "passage.txt"
 
 

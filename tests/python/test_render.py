@@ -8,27 +8,21 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import soundfile
+from commands import breather
 
 ROOT = Path(__file__).parents[2]
-BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 TEXT = ("Hello there. I was wondering_ whether you could help me find the railway station, "
         "because I seem to have lost my way in the rain. Thank you, you are very kind.")
 BLOCK = 64 / 48000
 FRAME_RATE = 60  # BreatherRender's default frameRate
 # A row of NAME-frames.csv, live or offline: time, state name, six values, frame counter.
 FRAME_ROW = re.compile(r"\d+\.\d{6},(idle|inspiration|expiration|hold)(,-?\d+\.\d{6}){6},\d+")
-
-
-def breather(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([BREATHER, *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")

@@ -9,25 +9,18 @@ breath's level is the breath's alone).
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
-import sys
 from itertools import pairwise
 from pathlib import Path
 
 import pytest
 import soundfile
+from commands import breather
 
 from breather import stats
 
-BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 TEXT = ("The rain had stopped by the time we reached the station, and the platform was empty. "
         "Nobody came.\n\nWe waited_ and waited, watching the signals change from red to green and back again, "
         "until the last train of the evening finally rolled in.")
-
-
-def breather(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([BREATHER, *args], capture_output=True, text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")

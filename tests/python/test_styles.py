@@ -15,6 +15,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from commands import BREATHER
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from oscclient import OscClient, expect, group_reply
@@ -26,7 +27,6 @@ from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_STYLE, STYLES, E
 ROOT = Path(__file__).parents[2]
 PROSE = (ROOT / "tests" / "python" / "data" / "prose.txt").read_text(encoding="utf-8")
 PASSAGE = (ROOT / "examples" / "passage.txt").read_text(encoding="utf-8")
-BREATHER = str(ROOT / ".venv" / "bin" / "breather")
 AWAY_FROM_PUNCTUATION = {"word", "clause", "end"}
 
 

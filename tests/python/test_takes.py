@@ -9,12 +9,12 @@ import time
 from pathlib import Path
 
 import pytest
+from commands import BREATHER
 
 from breather import takes
 
 ROOT = Path(__file__).parents[2]
 PACKAGE = ROOT / "python" / "src" / "breather"
-BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 
 
 def make_library(folder: Path) -> Path:

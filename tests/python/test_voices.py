@@ -2,17 +2,15 @@
 
 import json
 import os
-import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from commands import BREATHER
 
 from breather.tts import TTSRequestError, Voice, resolve_voice
 
 HERE = Path(__file__).parent
-BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 VOICES = [Voice("gmw/en", "English (Great Britain)", ("en-gb", "en")),
           Voice("gmw/en-us", "English (America)", ("en-us", "en")),
           Voice("sit/cmn", "Chinese (Mandarin, latin as English)", ("cmn", "zh-cmn", "zh")),
