@@ -36,12 +36,14 @@ BreatherTestSupport {
 		^port
 	}
 
-	// A new private server on a free port; call from a Routine. Returns nil when it did not boot.
-	*bootPrivateServer { |name = \breatherTest, limit = 20|
+	// A new private server on a free port; call from a Routine. `configure` gets its
+	// ServerOptions before the boot. Returns nil when it did not boot.
+	*bootPrivateServer { |name = \breatherTest, limit = 20, configure|
 		var server = Server(name.asSymbol, NetAddr("127.0.0.1", this.freeUdpPort));
 		var cond = CondVar.new, booted = false;
 		server.options.numOutputBusChannels = 2;
 		server.options.numInputBusChannels = 0;
+		configure.value(server.options);
 		server.waitForBoot({ booted = true; cond.signalAll }, limit / 0.1, { cond.signalAll });
 		cond.waitFor(limit, { booted });
 		if(booted) { server.sync };
@@ -54,6 +56,14 @@ BreatherTestSupport {
 		server.quit({ quit = true; cond.signalAll }, { cond.signalAll });
 		cond.waitFor(limit, { quit or: { server.serverRunning.not } });
 		server.remove;
+	}
+
+	// Wait until `b` is running or has failed, for at most `limit` seconds.
+	*waitForStart { |b, limit = 40|
+		var cond = CondVar.new;
+		b.whenReady { cond.signalAll };
+		cond.waitFor(limit, { b.ready or: { b.status == \failed } });
+		^b
 	}
 
 	// A character that is ready, or nil after `limit` seconds.

@@ -5,7 +5,8 @@ A group with, in order, a group for the players of breath sounds and speech, the
 synth that writes the six control signals and the state to a 7-channel audio bus, and the
 mirror synth that samples that bus for the language (offline: a synth that writes the
 frames into a buffer). Also a 1-channel bus that carries the speech to the control synth
-(the mouth follows it) and a buffer for each take of its BreathSounds.
+(the mouth follows it), and its breath takes (BreatherTakes): on a real server the set it
+shares with every character there that plays the same BreathSounds, offline a set of its own.
 
 The rig allocates from its server's allocators and builds its messages in one place, for
 a real server (`build`, `buildNodes`) and for an NRT Score alike (`allocate`,
@@ -15,36 +16,34 @@ and whoever listens to them need not listen anew. `free` gives everything back, 
 server's counts return to where they were.
 */
 BreatherRig {
-	var <server, <controlBus, <speechBus, <noseBufs, <mouthBufs, <group, <players, <control, <mirrorSynth;
-	// The breath samples are freed this long after the nodes that read them.
-	classvar <bufferMargin = 0.1;
+	var <server, <controlBus, <speechBus, <takes, <group, <players, <control, <mirrorSynth;
 	// Where the sound goes: `out` (the first of two channels), or breath and speech apart
 	// (`breathOut`, `speechOut`, nil to follow `out`), at `pan` (-1..1).
-	var <>frameRate = 60, <>out = 0, <>breathOut, <>speechOut, <>pan = 0, <startedAt, <sounds, nodeIDs;
+	var <>frameRate = 60, <>out = 0, <>breathOut, <>speechOut, <>pan = 0, <startedAt, nodeIDs;
 
 	*new { |server| ^super.newCopyArgs(server) }
 
-	// Buses, buffer numbers for the takes of `breathSounds` (a BreathSounds; the default set
-	// if nil) and node IDs, without a message to the server.
+	// Audio bus channels a character takes: its control signals and its speech.
+	*audioChannels { ^BreatherMirror.valueNames.size + 1 }
+
+	// Buses, buffer numbers for a set of takes of its own (`breathSounds`, a BreathSounds;
+	// the default set if nil) and node IDs, without a message to the server: for an NRT Score.
 	allocate { |breathSounds|
-		controlBus = Bus.audio(server, BreatherMirror.valueNames.size);
-		speechBus = Bus.audio(server, 1);
-		this.prAllocateTakes(breathSounds);
-		nodeIDs = nodeIDs ?? { { server.nextPermNodeID } ! 4 };
-		group = Group.basicNew(server, nodeIDs[0]);
-		players = Group.basicNew(server, nodeIDs[1]);
-		control = Synth.basicNew(\breatherControl, server, nodeIDs[2]);
-		mirrorSynth = Synth.basicNew(\breatherMirror, server, nodeIDs[3]);
+		this.prAllocateBuses;
+		takes = BreatherTakes.private(server, breathSounds);
+		this.prAllocateNodes;
 	}
 
 	// The messages that load every take, its first channel.
-	sampleMessages {
-		^[noseBufs -> sounds.nose, mouthBufs -> sounds.mouth].collect { |pair|
-			[pair.key, pair.value].flop.collect { |bt| bt[0].allocReadChannelMsg(bt[1][\path], channels: [0]) }
-		}.flatten(1)
-	}
+	sampleMessages { ^takes.messages }
 
-	buffers { ^(noseBufs ? []) ++ (mouthBufs ? []) }
+	sounds { ^takes !? { takes.sounds } }
+
+	noseBufs { ^takes !? { takes.noseBufs } }
+
+	mouthBufs { ^takes !? { takes.mouthBufs } }
+
+	buffers { ^takes !? { takes.buffers } ? [] }
 
 	// The character's group at the tail of `target`, its players group and its control synth.
 	nodeMessages { |low, target|
@@ -59,9 +58,10 @@ BreatherRig {
 	mirrorMessage { ^mirrorSynth.newMsg(group, [\in, controlBus.index, \rate, frameRate], \addToTail) }
 
 	ids { |speechNode, speechBuf, breathNode|
+		var sounds = this.sounds;
 		^(players: players.nodeID, control: control.nodeID, out: out, breathOut: breathOut ? out, speechOut: speechOut ? out,
 			pan: pan, speechBus: speechBus.index,
-			noseBufs: noseBufs.collect(_.bufnum), mouthBufs: mouthBufs.collect(_.bufnum),
+			noseBufs: this.noseBufs.collect(_.bufnum), mouthBufs: this.mouthBufs.collect(_.bufnum),
 			noseGains: sounds.nose.collect(_[\gain]), mouthGains: sounds.mouth.collect(_[\gain]),
 			speechNode: speechNode, speechBuf: speechBuf, breathNode: breathNode)
 	}
@@ -69,10 +69,11 @@ BreatherRig {
 	// On a running server; call from a Routine. Returns nil when it worked, or a message
 	// saying what did not.
 	build { |breathSounds, low, latency|
-		var why;
-		this.allocate(breathSounds);
-		why = this.prLoadTakes;
+		var why = this.prAllocateBuses;
 		if(why.notNil) { this.free; ^why };
+		takes = BreatherTakes.retain(server, breathSounds);
+		if(takes.failure.notNil) { why = takes.failure; takes = nil; this.free; ^why };
+		this.prAllocateNodes;
 		this.buildNodes(low, Main.elapsedTime, latency);
 		server.sync;
 		^nil
@@ -100,60 +101,49 @@ BreatherRig {
 		group = players = control = mirrorSynth = nil;
 	}
 
+	// Everything back: the nodes `delay` s from now, the takes (if no other character plays
+	// them) after the nodes.
 	free { |delay|
 		this.freeNodes(delay);
-		this.prFreeBuffers(this.buffers, delay);
+		takes !? { takes.release(delay) };
 		[controlBus, speechBus].do { |bus| bus !? { bus.free } };
-		noseBufs = mouthBufs = controlBus = speechBus = nil;
+		takes = controlBus = speechBus = nil;
 	}
 
-	// On a running server, from a Routine: other breath sounds, in new buffers; the old ones
-	// are freed `delay` s later (after the breaths that read them). Returns nil, or what
-	// failed, and then the old takes stay.
+	// On a running server, from a Routine: other breath sounds (shared with the characters
+	// that play them already); the old ones are let go of `delay` s later (after the breaths
+	// that read them). Returns nil, or what failed, and then the old takes stay.
 	loadSounds { |breathSounds, delay|
-		var old = [sounds, noseBufs, mouthBufs], why;
-		this.prAllocateTakes(breathSounds);
-		why = this.prLoadTakes;
-		if(why.notNil) {
-			this.buffers.do(_.free);
-			#sounds, noseBufs, mouthBufs = old;
-			^why
-		};
-		this.prFreeBuffers(old[1] ++ old[2], delay);
+		var new = BreatherTakes.retain(server, breathSounds);
+		if(new.failure.notNil) { ^new.failure };
+		takes !? { takes.release(delay) };
+		takes = new;
 		^nil
-	}
-
-	prAllocateTakes { |breathSounds|
-		sounds = breathSounds ? BreathSounds.default;
-		noseBufs = sounds.nose.collect { Buffer(server) };
-		mouthBufs = sounds.mouth.collect { Buffer(server) };
-	}
-
-	// Load the takes into their buffers and check, from the server, that each holds frames.
-	prLoadTakes {
-		var cond = CondVar.new, loaded = 0, bufs = this.buffers;
-		server.sendBundle(nil, *this.sampleMessages);
-		server.sync;
-		bufs.do { |buf| buf.updateInfo({ loaded = loaded + 1; cond.signalAll }) };
-		cond.waitFor(10, { loaded == bufs.size });
-		if(loaded < bufs.size) { ^"the server did not load the breath takes in 10 s" };
-		if(bufs.any { |buf| buf.numFrames.isNil or: { buf.numFrames == 0 } }) {
-			^"the server could not read the breath takes of %".format(sounds.folder)
-		};
-		^nil
-	}
-
-	prFreeBuffers { |buffers, delay|
-		buffers = buffers.select(_.notNil);
-		if(delay.isNil) { buffers.do(_.free) } {
-			// Once the nodes that read them are gone; their numbers stay taken until then.
-			SystemClock.sched(delay + bufferMargin, { buffers.do(_.free); nil });
-		};
 	}
 
 	// After a reboot the server has none of it: forget the numbers without freeing them.
 	forget {
+		BreatherTakes.forget(server);
 		nodeIDs = nil;
-		group = players = control = mirrorSynth = noseBufs = mouthBufs = controlBus = speechBus = nil;
+		group = players = control = mirrorSynth = takes = controlBus = speechBus = nil;
+	}
+
+	// The control and speech buses; a message when the server has no room for them.
+	prAllocateBuses {
+		controlBus = Bus.audio(server, BreatherMirror.valueNames.size);
+		speechBus = Bus.audio(server, 1);
+		if(controlBus.isNil or: { speechBus.isNil }) {
+			^"the server has no room for % more audio bus channels (options.numAudioBusChannels is %; "
+			"a character takes %)".format(this.class.audioChannels, server.options.numAudioBusChannels, this.class.audioChannels)
+		};
+		^nil
+	}
+
+	prAllocateNodes {
+		nodeIDs = nodeIDs ?? { { server.nextPermNodeID } ! 4 };
+		group = Group.basicNew(server, nodeIDs[0]);
+		players = Group.basicNew(server, nodeIDs[1]);
+		control = Synth.basicNew(\breatherControl, server, nodeIDs[2]);
+		mirrorSynth = Synth.basicNew(\breatherMirror, server, nodeIDs[3]);
 	}
 }
