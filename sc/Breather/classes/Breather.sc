@@ -74,6 +74,18 @@ Breather {
 
 	*loadSynthDefs { |server| BreatherSynthDefs.load(server) }
 
+	// A crowd on one server: `options` (a ServerOptions, before the boot) with room for
+	// `characters` characters. Returns the options.
+	*prepareOptions { |options, characters|
+		if(options.isKindOf(ServerOptions).not) {
+			Error("Breather.prepareOptions: give a ServerOptions, not %".format(options.asCompileString)).throw
+		};
+		if(characters.isKindOf(Integer).not or: { characters < 1 }) {
+			Error("Breather.prepareOptions: give a number of characters, an Integer from 1, not %".format(characters.asCompileString)).throw
+		};
+		^BreatherRig.prepareOptions(options, characters)
+	}
+
 	// Render a take offline: see BreatherRender.
 	*render { |text, path, params, action, sidecarPort, style, seed, breathSounds|
 		^BreatherRender.render(text, path, params, action, sidecarPort, style, seed, breathSounds ? defaultSounds)

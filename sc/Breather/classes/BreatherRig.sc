@@ -21,10 +21,29 @@ BreatherRig {
 	// (`breathOut`, `speechOut`, nil to follow `out`), at `pan` (-1..1).
 	var <>frameRate = 60, <>out = 0, <>breathOut, <>speechOut, <>pan = 0, <startedAt, nodeIDs;
 
+	// What a character takes at most besides its buses: its 4 nodes and its players (a
+	// breath and a speech, and one of each fading out); its speech buffers (the group
+	// spoken, the one fetched, one fading out); real-time memory for those synths (KB, with
+	// room to spare: a control or mirror synth takes a few KB).
+	classvar <nodesPerCharacter = 8, <buffersPerCharacter = 4, <memoryPerCharacter = 128;
+
 	*new { |server| ^super.newCopyArgs(server) }
 
 	// Audio bus channels a character takes: its control signals and its speech.
 	*audioChannels { ^BreatherMirror.valueNames.size + 1 }
+
+	// ServerOptions raised where they are too small for `characters` characters on one
+	// server (audio buses, nodes, buffers, real-time memory); set them before it boots.
+	*prepareOptions { |options, characters|
+		var hardware = options.numOutputBusChannels + options.numInputBusChannels;
+		// Room beyond the characters: the user's own nodes and buffers, and the breath takes.
+		var spare = 256;
+		options.numAudioBusChannels = options.numAudioBusChannels.max((hardware + (characters * this.audioChannels)).nextPowerOfTwo);
+		options.maxNodes = options.maxNodes.max((characters * nodesPerCharacter + spare).nextPowerOfTwo);
+		options.numBuffers = options.numBuffers.max((characters * buffersPerCharacter + spare).nextPowerOfTwo);
+		options.memSize = options.memSize.max((characters * memoryPerCharacter).nextPowerOfTwo);
+		^options
+	}
 
 	// Buses, buffer numbers for a set of takes of its own (`breathSounds`, a BreathSounds;
 	// the default set if nil) and node IDs, without a message to the server: for an NRT Score.

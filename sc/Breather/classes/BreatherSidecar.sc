@@ -26,6 +26,10 @@ BreatherSidecar {
 	var <version, <inbox, <maxTextBytes;
 	var responders, pending, watcher, misses = 0, starting = false, users = 0, fileCounter = 0;
 	var <>pingInterval = 1, <>missesBeforeRestart = 2;
+	// Seconds from each request to its reply, the latest `keptReplyTimes` for each address:
+	// how quickly the sidecar answers under the load of the moment (a crowd, a benchmark).
+	classvar <keptReplyTimes = 4096;
+	var <replyTimes;
 
 	*initClass { all = IdentityDictionary.new; extraArgs = [] }
 
@@ -66,6 +70,7 @@ BreatherSidecar {
 		CmdPeriod.add(this);
 		addr = NetAddr("127.0.0.1", port);
 		pending = IdentityDictionary.new;
+		replyTimes = IdentityDictionary.new;
 		responders = BreatherProtocol.replies.keys.asArray.collect { |path|
 			OSCFunc({ |msg| this.prDispatch(msg) }, path, addr).fix
 		};
@@ -85,7 +90,7 @@ BreatherSidecar {
 		var id, message;
 		while { id = maxId.rand + 1; pending[id].notNil };
 		message = BreatherProtocol.message(path, id, values);
-		pending[id] = (reply: onReply, error: onError);
+		pending[id] = (reply: onReply, error: onError, path: path.asSymbol, sent: Main.elapsedTime);
 		addr.sendMsg(*message);
 		SystemClock.sched(timeout, {
 			var waiting = pending.removeAt(id);
@@ -185,11 +190,19 @@ BreatherSidecar {
 		if(reply.isNil) { "BreatherSidecar: a malformed reply: %".format(msg).warn; ^this };
 		waiting = pending.removeAt(reply[\id]);
 		if(waiting.isNil) { ^this };  // late, cancelled, or somebody else's
+		this.prTimed(waiting);
 		if(msg[0] == '/breather/error') {
 			waiting[\error].value(reply[\code], reply[\message])
 		} {
 			waiting[\reply].value(reply)
 		}
+	}
+
+	prTimed { |waiting|
+		var times = replyTimes[waiting[\path]] ?? { List.new };
+		replyTimes[waiting[\path]] = times;
+		times.add(Main.elapsedTime - waiting[\sent]);
+		if(times.size > keptReplyTimes) { times.removeAt(0) };
 	}
 
 	prAwaitPong { |onReady, onFail, limit|

@@ -1,0 +1,67 @@
+// End-to-end run for the crowd's test and benchmark (tests/python/crowd.py): one character
+// per line of BREATHER_TEXTS_FILE on one private server (scsynth, or supernova when
+// BREATHER_SERVER_PROGRAM is "supernova"), all mirrored at 60 Hz to one client,
+// 127.0.0.1:BREATHER_CLIENT_PORT, and speaking their texts at once (the says spread over
+// BREATHER_SPREAD seconds, each breathing in BREATHER_LEAD s after its say). Prints what
+// the client cannot see: each character's counts, the server's CPU, the sidecar's reply times.
+(
+var serverPort = "BREATHER_SERVER_PORT".getenv.asInteger;
+var sidecarPort = "BREATHER_SIDECAR_PORT".getenv.asInteger;
+var clientPort = "BREATHER_CLIENT_PORT".getenv.asInteger;
+var texts = File.readAllString("BREATHER_TEXTS_FILE".getenv).split($\n).reject(_.isEmpty);
+var spread = ("BREATHER_SPREAD".getenv ? "2").asFloat;
+var lead = ("BREATHER_LEAD".getenv ? "2").asFloat;
+var limit = ("BREATHER_LIMIT".getenv ? "120").asFloat;
+var percentile = { |values, p| var sorted = values.asArray.sort; sorted[(p / 100 * (sorted.size - 1)).round.asInteger] };
+// A cache of the sidecar's own (a cold one, say), when BREATHER_SIDECAR_CACHE names it.
+"BREATHER_SIDECAR_CACHE".getenv !? { |dir| BreatherSidecar.extraArgs = ["--cache", dir] };
+if("BREATHER_SERVER_PROGRAM".getenv == "supernova") { Server.supernova } { Server.scsynth };
+Routine {
+	var s = Server(\crowdE2E, NetAddr("127.0.0.1", serverPort)), crowd, cond = CondVar.new, booted = false;
+	var client = NetAddr("127.0.0.1", clientPort), cpu = List.new, sampler, started, replies;
+	s.options.numInputBusChannels = 0;
+	s.options.numOutputBusChannels = 2;
+	Breather.prepareOptions(s.options, texts.size);
+	s.waitForBoot({ booted = true; cond.signalAll });
+	cond.waitFor(30, { booted });
+	if(booted.not) { "CROWD: server did not boot".postln; 1.exit; inf.wait };
+	crowd = texts.collect { |text, i| Breather(s, "c%".format(i).asSymbol, sidecarPort: sidecarPort) };
+	crowd.do { |b| b.whenReady { cond.signalAll } };
+	cond.waitFor(60 + texts.size, { crowd.every { |b| b.ready or: { b.status == \failed } } });
+	if(crowd.every(_.ready).not) {
+		crowd.reject(_.ready).do { |b| "CROWD: % is % (%)".format(b.name, b.status, b.failure).postln };
+		1.exit;
+		inf.wait;
+	};
+	crowd.do { |b| b.lead = lead; b.addClient(client); b.addDependant({ cond.signalAll }) };
+	"CROWD READY % sclang % server % %".format(texts.size, thisProcess.pid, s.pid, Server.program.basename).postln;
+	2.wait;  // quiet breathing first
+	started = Main.elapsedTime;
+	"CROWD SPEAKING".postln;
+	crowd.do { |b, i| SystemClock.sched(spread * i / texts.size, { b.say(texts[i]); nil }) };
+	// The server's CPU (its /status replies, which sclang asks for about every 0.7 s), once a second.
+	sampler = Routine { loop { 1.wait; cpu.add([s.avgCPU, s.peakCPU]) } }.play(SystemClock);
+	(spread + 0.5).wait;
+	cond.waitFor(limit, { crowd.every { |b| b.speaking.not and: { b.state == \idle } } });
+	sampler.stop;
+	"CROWD DONE % s".format((Main.elapsedTime - started).round(0.01)).postln;
+	crowd.do { |b|
+		"CROWD CHARACTER % groups % holds % late % frames % speaking %".format(b.name, b.groupsSpoken, b.holds,
+			b.lateGroups, b.mirror.lastCounter, b.speaking).postln
+	};
+	"CROWD CPU avg % peak %".format(if(cpu.isEmpty) { -1 } { cpu.collect(_[0]).mean.round(0.01) },
+		if(cpu.isEmpty) { -1 } { cpu.collect(_[1]).maxItem.round(0.01) }).postln;
+	replies = crowd.first.sidecar.replyTimes['/breather/group'] ? [];
+	if(replies.notEmpty) {
+		"CROWD SIDECAR replies % p50 % p99 % max % ms".format(replies.size, (percentile.(replies, 50) * 1000).round(0.1),
+			(percentile.(replies, 99) * 1000).round(0.1), (replies.maxItem * 1000).round(0.1)).postln;
+	};
+	1.wait;  // the last frames on their way
+	crowd.do(_.free);
+	crowd.first.sidecar.free;
+	1.wait;
+	s.quit;
+	1.wait;
+	0.exit;
+}.play(SystemClock);
+)
