@@ -2,7 +2,7 @@
 BreatherMirror: the control signals and events of one character, sent out as OSC.
 
 The mirror synth samples the 7-channel control bus `rate` times a second and sends each
-frame to the language (SendReply); this sends it on to every client, in the client's format
+frame to the language (SendReply; the server's BreatherReplies hands it here); this sends it on to every client, in the client's format
 (BreatherFormat: \breather, \values, \vmc or \vrchat), as one bundle time-tagged with the
 moment the frame's values are on the server's output: the clock of the events, which are
 bundles time-tagged with the moment the server acts on them. Those moments come from the
@@ -22,7 +22,7 @@ BreatherMirror {
 	classvar <valueNames = #[\lung, \thorax, \abdomen, \neck, \nostril, \mouth, \state];
 	// Seconds between marks, and how many come at first, a tenth of a second apart.
 	classvar <markInterval = 0.5, <quickMarks = 10;
-	var <name, <server, clients, frameFunc, markFunc, handshakeFunc;
+	var <name, <server, clients, handshakeFunc;
 	var <rate = 60, <frames = 0, <lastCounter = 0, counterBase = 0, <>busIndex = -1;
 	// The time frames and events count from (logical time), and the latency of the bundles.
 	var <>epoch = 0, <>latency = 0.2;
@@ -70,15 +70,11 @@ BreatherMirror {
 
 	// Listen to a (new) mirror synth, sent to the server at logical time `startTime` (so
 	// running from startTime + latency). Counters go on from the frames forwarded before it.
+	// The synth's replies come through the server's BreatherReplies.
 	listen { |argNodeID, frameRate, startTime|
-		frameFunc !? { frameFunc.free };
-		markFunc !? { markFunc.free };
+		BreatherReplies.forServer(server).listen(this, argNodeID, nodeID);
 		nodeID = argNodeID;
 		rate = frameRate;
-		frameFunc = OSCFunc({ |msg| this.prFrame(msg.last.asInteger, msg[3 .. 9]) },
-			'/breather/frame', server.addr, argTemplate: [nodeID]).fix;
-		markFunc = OSCFunc({ |msg| this.prMarked(msg[3].asInteger, msg[4], msg[5]) },
-			'/breather/mark', server.addr, argTemplate: [nodeID]).fix;
 		this.restart(startTime);
 	}
 
@@ -108,14 +104,14 @@ BreatherMirror {
 
 	free {
 		this.pause;
-		frameFunc !? { frameFunc.free };
-		markFunc !? { markFunc.free };
+		nodeID !? { BreatherReplies.forServer(server).ignore(this, nodeID) };
+		nodeID = nil;
 		handshakeFunc.free;
-		frameFunc = markFunc = nil;
 		clients.clear;
 	}
 
-	prFrame { |count, values|
+	// A frame from the mirror synth: its own count and the seven values.
+	receiveFrame { |count, values|
 		var tag = clock.timeOf(count), time = tag - latency - epoch, delay = tag - thisThread.seconds;
 		lastCounter = counterBase + count;
 		frames = frames + 1;
@@ -149,7 +145,8 @@ BreatherMirror {
 		server.sendBundle(time + latency - thisThread.seconds, [\n_set, nodeID, \mark, id]);
 	}
 
-	prMarked { |id, count, since|
+	// The synth's answer to mark `id`: the last frame's count and the samples since its tick.
+	receiveMark { |id, count, since|
 		var time = markTimes.removeAt(id);
 		if(time.notNil and: { id >= firstMark }) { clock.mark(time, count, since) };
 	}
