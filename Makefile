@@ -6,8 +6,8 @@ SHELL := /bin/bash
 VENV := .venv
 STAMP := $(VENV)/.installed
 PYTHON ?= python3
-SYSTEM_PACKAGES := supercollider-language supercollider-server jackd2 espeak-ng libespeak-ng1 liblo-tools chromium
-SYSTEM_COMMANDS := sclang scsynth jackd jack_lsp espeak-ng oscsend chromium
+SYSTEM_PACKAGES := supercollider-language supercollider-server supercollider-supernova jackd2 espeak-ng libespeak-ng1 liblo-tools chromium
+SYSTEM_COMMANDS := sclang scsynth supernova jackd jack_lsp espeak-ng oscsend chromium
 
 .PHONY: demo test lint pytest sctest bench setup system clean
 
@@ -53,6 +53,7 @@ bench: setup
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_response.py
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_mirror_latency.py
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_mirror_sync.py
+	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_crowd.py 8 32 128 --server both
 
 setup: system $(STAMP)
 

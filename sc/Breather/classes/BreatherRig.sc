@@ -7,6 +7,8 @@ mirror synth that samples that bus for the language (offline: a synth that write
 frames into a buffer). Also a 1-channel bus that carries the speech to the control synth
 (the mouth follows it), and its breath takes (BreatherTakes): on a real server the set it
 shares with every character there that plays the same BreathSounds, offline a set of its own.
+On supernova its group sits in the ParGroup the server's characters share (BreatherParallel),
+so that characters run in parallel.
 
 The rig allocates from its server's allocators and builds its messages in one place, for
 a real server (`build`, `buildNodes`) and for an NRT Score alike (`allocate`,
@@ -16,7 +18,7 @@ and whoever listens to them need not listen anew. `free` gives everything back, 
 server's counts return to where they were.
 */
 BreatherRig {
-	var <server, <controlBus, <speechBus, <takes, <group, <players, <control, <mirrorSynth;
+	var <server, <controlBus, <speechBus, <takes, <parallel, <group, <players, <control, <mirrorSynth;
 	// Where the sound goes: `out` (the first of two channels), or breath and speech apart
 	// (`breathOut`, `speechOut`, nil to follow `out`), at `pan` (-1..1).
 	var <>frameRate = 60, <>out = 0, <>breathOut, <>speechOut, <>pan = 0, <startedAt, nodeIDs;
@@ -64,7 +66,8 @@ BreatherRig {
 
 	buffers { ^takes !? { takes.buffers } ? [] }
 
-	// The character's group at the tail of `target`, its players group and its control synth.
+	// The character's group at the tail of `target` (the default group if nil; on supernova
+	// the server's ParGroup, BreatherParallel), its players group and its control synth.
 	nodeMessages { |low, target|
 		^[
 			group.newMsg(target ? server.defaultGroup, \addToTail),
@@ -92,6 +95,7 @@ BreatherRig {
 		if(why.notNil) { this.free; ^why };
 		takes = BreatherTakes.retain(server, breathSounds);
 		if(takes.failure.notNil) { why = takes.failure; takes = nil; this.free; ^why };
+		parallel = BreatherParallel.retain(server);
 		this.prAllocateNodes;
 		this.buildNodes(low, Main.elapsedTime, latency);
 		server.sync;
@@ -101,7 +105,8 @@ BreatherRig {
 	// The nodes start at `time` + `latency` on the server; `startedAt` keeps `time`.
 	buildNodes { |low, time, latency|
 		startedAt = time;
-		server.sendBundle(time + latency - thisThread.seconds, *(this.nodeMessages(low) ++ [this.mirrorMessage]));
+		server.sendBundle(time + latency - thisThread.seconds,
+			*((parallel !? { parallel.messages } ? []) ++ this.nodeMessages(low, parallel !? { parallel.target }) ++ [this.mirrorMessage]));
 	}
 
 	// A new mirror synth (after a change of frame rate), with a new ID; the caller frees the old one.
@@ -125,8 +130,9 @@ BreatherRig {
 	free { |delay|
 		this.freeNodes(delay);
 		takes !? { takes.release(delay) };
+		parallel !? { parallel.release(delay) };
 		[controlBus, speechBus].do { |bus| bus !? { bus.free } };
-		takes = controlBus = speechBus = nil;
+		takes = parallel = controlBus = speechBus = nil;
 	}
 
 	// On a running server, from a Routine: other breath sounds (shared with the characters
@@ -143,8 +149,9 @@ BreatherRig {
 	// After a reboot the server has none of it: forget the numbers without freeing them.
 	forget {
 		BreatherTakes.forget(server);
+		BreatherParallel.forget(server);
 		nodeIDs = nil;
-		group = players = control = mirrorSynth = takes = controlBus = speechBus = nil;
+		group = players = control = mirrorSynth = takes = parallel = controlBus = speechBus = nil;
 	}
 
 	// The control and speech buses; a message when the server has no room for them.
