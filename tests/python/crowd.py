@@ -69,6 +69,7 @@ class CrowdRun:
     seconds: float  # from the first say until all were idle again, as sclang measured it
     sclang_cpu: float  # CPU seconds sclang used over those seconds
     server_cpu: float  # and the server process
+    received: int  # datagrams (frames and events, one a bundle) this client received over them
     counts: dict[str, dict[str, int]]  # sclang's own per character: groups, holds, late, frames
 
     def line(self, name: str) -> re.Match[str] | None:
@@ -118,8 +119,9 @@ def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, l
         env["BREATHER_SIDECAR_CACHE"] = str(Path(work.name) / "cache")
     proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "crowd.scd", env)
     lines: list[str] = []
-    marks: dict[str, tuple[float, float]] = {}
+    marks: dict[str, tuple[float, float, int]] = {}
     pids: list[int] = []
+    datagrams: list[bytes] = []
 
     def read_output() -> None:
         assert proc.stdout is not None
@@ -128,11 +130,10 @@ def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, l
             if found := re.match(r"CROWD READY \d+ sclang (\d+) server (\d+)", text):
                 pids.extend(int(p) for p in found.groups())
             elif pids and text.startswith(("CROWD SPEAKING", "CROWD DONE")):
-                marks[text.split()[1]] = (cpu_seconds(pids[0]), cpu_seconds(pids[1]))
+                marks[text.split()[1]] = (cpu_seconds(pids[0]), cpu_seconds(pids[1]), len(datagrams))
 
     reader = threading.Thread(target=read_output, daemon=True)
     reader.start()
-    datagrams: list[bytes] = []
     deadline = time.monotonic() + timeout
     try:
         while proc.poll() is None and time.monotonic() < deadline:
@@ -166,6 +167,6 @@ def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, l
     counts = {found.group(1): {k: int(v) for k, v in re.findall(r"(\w+) (\d+)", found.group(2))}
               for found in re.finditer(r"^CROWD CHARACTER (\S+) (.*)$", output, re.MULTILINE)}
     done = re.search(r"^CROWD DONE (\S+) s", output, re.MULTILINE)
-    spent = [marks[k] for k in ("SPEAKING", "DONE")] if len(marks) == 2 else [(0.0, 0.0), (0.0, 0.0)]
+    spent = [marks[k] for k in ("SPEAKING", "DONE")] if len(marks) == 2 else [(0.0, 0.0, 0), (0.0, 0.0, 0)]
     return CrowdRun(texts, output, dict(characters), float(done.group(1)) if done else -1.0,
-                    spent[1][0] - spent[0][0], spent[1][1] - spent[0][1], counts)
+                    spent[1][0] - spent[0][0], spent[1][1] - spent[0][1], spent[1][2] - spent[0][2], counts)
