@@ -17,7 +17,11 @@ BreatherReplies {
 
 	*initClass { all = IdentityDictionary.new }
 
-	*forServer { |server| ^all[server] ?? { all[server] = super.newCopyArgs(server).init } }
+	*forServer { |server|
+		var replies = all[server];
+		if(replies.isNil) { replies = super.newCopyArgs(server).init; all[server] = replies };
+		^replies
+	}
 
 	init {
 		mirrors = IdentityDictionary.new;
