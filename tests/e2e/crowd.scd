@@ -12,6 +12,7 @@ var texts = File.readAllString("BREATHER_TEXTS_FILE".getenv).split($\n).reject(_
 var spread = ("BREATHER_SPREAD".getenv ? "2").asFloat;
 var lead = ("BREATHER_LEAD".getenv ? "2").asFloat;
 var limit = ("BREATHER_LIMIT".getenv ? "120").asFloat;
+var wave = ("BREATHER_WAVE".getenv ? "8").asInteger;
 var percentile = { |values, p| var sorted = values.asArray.sort; sorted[(p / 100 * (sorted.size - 1)).round.asInteger] };
 // A cache of the sidecar's own (a cold one, say), when BREATHER_SIDECAR_CACHE names it.
 "BREATHER_SIDECAR_CACHE".getenv !? { |dir| BreatherSidecar.extraArgs = ["--cache", dir] };
@@ -25,11 +26,20 @@ Routine {
 	s.waitForBoot({ booted = true; cond.signalAll });
 	cond.waitFor(30, { booted });
 	if(booted.not) { "CROWD: server did not boot".postln; 1.exit; inf.wait };
-	crowd = texts.collect { |text, i| Breather(s, "c%".format(i).asSymbol, sidecarPort: sidecarPort) };
-	crowd.do { |b| b.whenReady { cond.signalAll } };
-	cond.waitFor(60 + texts.size, { crowd.every { |b| b.ready or: { b.status == \failed } } });
+	// The crowd comes in waves of `wave`, each once the one before is running.
+	crowd = List.new;
+	texts.clump(wave).do { |some|
+		var made = some.collect { |text, j| Breather(s, "c%".format(crowd.size + j).asSymbol, sidecarPort: sidecarPort) };
+		made.do { |b| b.whenReady { cond.signalAll } };
+		crowd.addAll(made);
+		cond.waitFor(30, { made.every { |b| b.ready or: { b.status == \failed } } });
+	};
+	crowd = crowd.asArray;
 	if(crowd.every(_.ready).not) {
-		crowd.reject(_.ready).do { |b| "CROWD: % is % (%)".format(b.name, b.status, b.failure).postln };
+		crowd.reject(_.ready).do { |b|
+			"CROWD: % is % (%; buses %, takes %, group %)".format(b.name, b.status, b.failure, b.rig.controlBus,
+				b.rig.takes, b.rig.group).postln
+		};
 		1.exit;
 		inf.wait;
 	};
