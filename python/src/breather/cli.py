@@ -1,6 +1,6 @@
 """The ``breather`` command line: syllables, breath groups, voices, TTS measurement, the OSC
 service, takes (offline renders, batches of them, and the real-time demo), and the tools that read a mirror
-(``view``, ``record``, ``keys``).
+(``view``, ``record``, ``keys``, and ``oscquery``, which serves a character's address space).
 
 Each sub-command prints its result on stdout. Bad input (a missing or unreadable file,
 text that is not UTF-8, a budget that is not a positive number...) gets one line on
@@ -70,6 +70,7 @@ def _checked(convert: Callable[[str], float], accept: Callable[[float], bool], w
 _positive_number = _checked(float, lambda x: 0 < x < float("inf"), "a positive number")
 _limit = _checked(float, lambda x: 0 <= x < float("inf"), "zero or a positive number")
 _port = _checked(int, lambda x: 0 <= x < 65536, "a port number (0..65535)")
+_fixed_port = _checked(int, lambda x: 0 < x < 65536, "a port number (1..65535)")
 _count = _checked(int, lambda x: 1 <= x <= 64, "between 1 and 64")
 _lookahead = _checked(int, lambda x: 0 <= x <= 64, "between 0 and 64")
 _seed = _checked(int, lambda x: 0 <= x <= MAX_SEED, f"a whole number 0..{MAX_SEED}")
@@ -215,6 +216,20 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--out", required=True, metavar="FILE", help="the take to write (.jsonl), - for stdout")
     record.add_argument("--seconds", type=_positive_number, default=None, metavar="N",
                         help="stop after N seconds (default: run until interrupted)")
+
+    query = commands.add_parser(
+        "oscquery", help="serve a character's address space over OSCQuery (sclang's b.publish starts it)",
+        description="Serve the OSCQuery tree of one mirror client, described by sclang (BreatherOSCQuery), on "
+                    "HTTP port PORT, receive that client's frames on UDP port PORT (their latest values are each "
+                    "method's VALUE; a WebSocket on PORT streams them: LISTEN), and advertise the service as "
+                    "_oscjson._tcp with zeroconf. Runs until Ctrl-C, SIGTERM or the end of --parent-pid.")
+    query.add_argument("--description", required=True, metavar="FILE", help="the client's description (JSON)")
+    query.add_argument("--port", type=_fixed_port, required=True, metavar="PORT",
+                       help="TCP port of the HTTP server and UDP port of the mirror client (1..65535)")
+    query.add_argument("--host", default="127.0.0.1", help="address to bind and advertise (default 127.0.0.1)")
+    query.add_argument("--parent-pid", type=int, default=None, metavar="PID",
+                       help="stop when this process (sclang) is gone")
+    query.add_argument("--no-zeroconf", action="store_true", help="serve without advertising the service")
 
     keys = commands.add_parser(
         "keys", help="keyframes at an animation frame rate, from a recording or a frames CSV",
@@ -530,6 +545,31 @@ def _run_record(args: argparse.Namespace) -> str:
     return ""
 
 
+def _run_oscquery(args: argparse.Namespace) -> str:
+    from breather import oscquery  # zeroconf and websockets are imported only here
+    from breather.oscquery_tree import Description, DescriptionError
+
+    close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
+    try:
+        description = Description.from_json(Path(args.description).read_text(encoding="utf-8"))
+    except OSError as error:
+        raise UsageError(f"cannot read the description {args.description}: {error.strerror or error}") from None
+    except (UnicodeDecodeError, DescriptionError) as error:
+        raise UsageError(f"bad description {args.description}: {error}") from None
+
+    def started(running: oscquery.OSCQueryServer) -> None:
+        advertised = f", advertised as {running.service_name!r}" if running.service_name else ""
+        print(f"breather: OSCQuery of {description.name} ({description.format}) at {running.url}, mirror on UDP "
+              f"{running.host}:{running.port}{advertised}", flush=True)
+
+    try:
+        oscquery.serve_oscquery(description, args.host, args.port, not args.no_zeroconf, args.parent_pid, started)
+    except OSError as error:
+        raise UsageError(f"cannot serve OSCQuery on {args.host}:{args.port} (TCP and UDP): "
+                         f"{error.strerror or error}") from None
+    return ""
+
+
 def _run_keys(args: argparse.Namespace) -> str:
     try:
         tracks = keyframes.read_take(Path(args.take), args.clock)
@@ -570,7 +610,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     commands = {"syllables": _run_syllables, "parse": _run_parse, "voices": _run_voices, "measure": _run_measure,
                 "serve": _run_serve, "render": _run_render, "batch": _run_batch, "report": _run_report,
-                "demo": _run_demo, "view": _run_view, "record": _run_record, "keys": _run_keys}
+                "demo": _run_demo, "view": _run_view, "record": _run_record, "oscquery": _run_oscquery,
+                "keys": _run_keys}
     try:
         args = parser.parse_args(argv)
         output = commands[args.command](args)

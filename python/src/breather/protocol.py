@@ -335,13 +335,14 @@ MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril"
 # values; the state travels as its code (State).
 MIRROR_FRAME: tuple[tuple[str, str], ...] = (("counter", "i"), ("time", "f"), *((v, "f") for v in MIRROR_VALUES))
 # /breather/<name>/<event>: each event's fields; every `time` is seconds since the character started.
-# (BreatherLive also sends /breather/<name>/interrupted textId:s offset:i remainder:s, at once.)
 MIRROR_EVENTS: dict[str, tuple[tuple[str, str], ...]] = {
     "state": (("state", "s"), ("time", "f")),
     "group": (("textId", "s"), ("start", "i"), ("end", "i"), ("spoken", "s"), ("time", "f"), ("duration", "f"),
               ("syllables", "i")),
     "status": (("status", "s"), ("time", "f")),
 }
+# /breather/<name>/interrupted (Breather.interrupt, sent at once): what was left unspoken of a text.
+MIRROR_INTERRUPTED: tuple[tuple[str, str], ...] = (("textId", "s"), ("offset", "i"), ("remainder", "s"))
 # A client on 127.0.0.1 sends /breather/<name>/handshake [replyPort:i] to sclang and gets
 # /breather/<name>/handshake/reply name:s rate:f busIndex:i count:i, then `count` value names.
 MIRROR_HANDSHAKE = "handshake"

@@ -345,14 +345,14 @@ class SidecarService:
         """Exit when the process that started us (sclang) is gone."""
         def watch() -> None:
             while not self._stopping.wait(0.5):
-                if not _alive(parent_pid):
+                if not alive(parent_pid):
                     log.warning("parent process %d is gone: stopping", parent_pid)
                     self.stop()
                     return
         threading.Thread(target=watch, daemon=True, name="breather-parent-watch").start()
 
 
-def _alive(pid: int) -> bool:
+def alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
     except ProcessLookupError:

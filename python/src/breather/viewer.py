@@ -32,9 +32,7 @@ client that sends no Origin, such as a script).
 from __future__ import annotations
 
 import asyncio
-import email.utils
 import http
-import ipaddress
 import json
 import logging
 import math
@@ -45,11 +43,11 @@ from importlib import resources
 from typing import Any
 
 from websockets.asyncio.server import ServerConnection, broadcast, serve
-from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
 from breather import __version__
+from breather.loopback_http import TEXT, host_allowed, response
 from breather.mirror import Complaints, Handshakes, Problem, Received, listen_socket, read_datagram
 
 log = logging.getLogger("breather.view")
@@ -65,26 +63,14 @@ SOCKET_PATH = "/ws"
 MAX_CHARACTERS = 16  # characters drawn at once; the frames of more are dropped, with a log line
 MAX_INCOMING = 1024  # bytes of a WebSocket message from a page (only pings are expected)
 HEADERS = {
-    "Cache-Control": "no-store",
-    "X-Content-Type-Options": "nosniff",
     "Content-Security-Policy": "default-src 'self'; connect-src 'self'; img-src 'self' data:; "
                                "frame-ancestors 'none'; base-uri 'none'; form-action 'none'",
-    "Referrer-Policy": "no-referrer",
 }
 
 
 def load_assets() -> dict[str, bytes]:
     folder = resources.files("breather") / "web"
     return {name: (folder / name).read_bytes() for name in {file for file, _ in ASSETS.values()}}
-
-
-def _is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 class _OscProtocol(asyncio.DatagramProtocol):
@@ -136,38 +122,31 @@ class Viewer:
 
     # The page's side.
     def allowed_host(self, host: str | None) -> bool:
-        if not _is_loopback(self.http_host):
-            return True  # the user chose an address others reach: any name for it will do
-        if host is None:
-            return False
-        name, _, port = host.rpartition(":")
-        return port == str(self.http_port) and _is_loopback(name.strip("[]"))
+        return host_allowed(self.http_host, self.http_port, host)
 
     def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
         path = request.path.partition("?")[0]
         host = request.headers.get("Host")
         if not self.allowed_host(host):
             log.warning("refused a request for %r naming the host %r", path[:80], (host or "")[:80])
-            return self.respond(connection, http.HTTPStatus.FORBIDDEN, b"Forbidden\n", "text/plain; charset=utf-8")
+            return self.respond(connection, http.HTTPStatus.FORBIDDEN, b"Forbidden\n", TEXT)
         if path == SOCKET_PATH:
             origin = request.headers.get("Origin")
             if origin is not None and origin != f"http://{host}":
                 log.warning("refused a WebSocket from the origin %r", origin[:80])
                 return self.respond(connection, http.HTTPStatus.FORBIDDEN, b"Forbidden\n",
-                                    "text/plain; charset=utf-8")
+                                    TEXT)
             return None  # the WebSocket handshake goes on
         asset = ASSETS.get(path)
         if asset is None:
             log.info("404 for %r", path[:80])
-            return self.respond(connection, http.HTTPStatus.NOT_FOUND, b"Not found\n", "text/plain; charset=utf-8")
+            return self.respond(connection, http.HTTPStatus.NOT_FOUND, b"Not found\n", TEXT)
         name, content_type = asset
         return self.respond(connection, http.HTTPStatus.OK, self.assets[name], content_type)
 
     @staticmethod
     def respond(connection: ServerConnection, status: http.HTTPStatus, body: bytes, content_type: str) -> Response:
-        headers = Headers([("Date", email.utils.formatdate(usegmt=True)), ("Connection", "close"),
-                           ("Content-Length", str(len(body))), ("Content-Type", content_type), *HEADERS.items()])
-        return Response(status.value, status.phrase, headers, body)
+        return response(status, body, content_type, HEADERS)
 
     def hello(self) -> str:
         return json.dumps({"kind": "hello", "version": __version__, "osc": f"{self.osc_host}:{self.osc_port}",

@@ -18,7 +18,7 @@ Breather {
 	// The latency when the server has none: SuperCollider's own default.
 	classvar <defaultLatency = 0.2;
 	var <server, <name, <params, <sidecar, <rig, <mirror, <ledger, <life, <machine, <epoch;
-	var <latency, <voice = "", <markers = "", <lang = "", <style, <seed, sounds, midi;
+	var <latency, <voice = "", <markers = "", <lang = "", <style, <seed, sounds, midi, <published;
 	// lead: seconds from a `say` (to an idle character) to its first inspiration, in
 	// logical time; glides: low-level key -> [from, start, end] (glide, morph).
 	var <lead = 0, glides, glideTicking = false;
@@ -372,6 +372,22 @@ Breather {
 
 	removeClient { |netAddr| mirror.removeClient(netAddr) }
 
+	// Publish what a client of `format` (and `mapping`) gets over OSCQuery: the tree at
+	// http://127.0.0.1:port/, advertised as _oscjson._tcp (BreatherOSCQuery). Replaces an
+	// earlier publish; returns the BreatherOSCQuery. A bad port, format or mapping throws.
+	publish { |port, format = \values, mapping|
+		var made;
+		this.prCheckUsable("publish");
+		BreatherOSCQuery.checkPort(port);
+		BreatherFormat(format, mapping, name);  // checked before the old one goes
+		this.unpublish;
+		made = BreatherOSCQuery(this, port, format, mapping);
+		published = made;
+		^made
+	}
+
+	unpublish { published !? { published.free }; published = nil }
+
 	clients { ^mirror.clients.copy }
 
 	// Seconds from a bundle's logical time to when the server acts on it; the mirror's time tags go with it.
@@ -524,6 +540,7 @@ Breather {
 		sidecar.removeDependant(this);
 		// After every bundle already on its way, so that none of them makes a node again.
 		ledger.free(machine.now + latency + BreatherStateMachine.freeMargin);
+		this.unpublish;
 		mirror.free;
 		midi !? { midi.free };
 		rig.free(machine.delayFor(machine.now));

@@ -21,6 +21,9 @@ with an Error that says what is wrong, before anything changes.
 */
 BreatherMapping {
 	classvar <tableNames, <defaults, <limits, <arkit, <arkitNames, <humanBones, <arkitTables;
+	// The share of vital capacity that makes a full speech breath: the control synth
+	// (breatherControl) moves thorax, abdomen and neck by lung / fullBreath.
+	classvar <fullBreath = 0.2;
 
 	*initClass {
 		tableNames = (breather: #[], values: #[\values], vmc: #[\blend, \bones], vrchat: #[\parameters]);
@@ -70,6 +73,26 @@ BreatherMapping {
 	}
 
 	*valueNames { ^BreatherMirror.valueNames }
+
+	// The range and unit of each of the seven values, as ControlSpecs (units from OSCQuery's
+	// list, "" for none), taken from what bounds them: the lung goes from the deepest air debt
+	// below rest (BreathPlanner.maxDebt) to the largest breath (volumeRange); thorax, abdomen
+	// and neck are lung / fullBreath times their largest parameter; the nostrils and the mouth
+	// open at most by their largest amplitude (the mouth also to 1 with the speech); the state
+	// is its code. BreatherOSCQuery publishes them, a table's entries scale them.
+	*valueSpecs {
+		var lung = [BreathPlanner.maxDebt.neg, BreathPlanner.volumeRange[1]], breath = lung / fullBreath;
+		var upTo = { |key| BreathParams.specs[key].maxval };
+		^(
+			lung: ControlSpec(lung[0], lung[1], units: ""),
+			thorax: ControlSpec(*(breath * upTo.(\volumeThorax))).units_(""),
+			abdomen: ControlSpec(*(breath * upTo.(\volumeAbdomen))).units_(""),
+			neck: ControlSpec(*(breath * upTo.(\amplitudeNeckMotion))).units_("angle.degree"),
+			nostril: ControlSpec(0, upTo.(\amplitudeNostrilFlare), units: ""),
+			mouth: ControlSpec(0, upTo.(\amplitudeMouthOpen).max(1), units: ""),
+			state: ControlSpec(0, BreatherProtocol.stateNames.size - 1, step: 1, units: "")
+		)
+	}
 
 	// The complete tables of a client of `format` (a checked format name): an Event of
 	// table name -> Array of complete entries. Throws an Error for a bad mapping.

@@ -9,7 +9,8 @@
 //                  a slew limiter climbs to `target` at `up` per second (volumeLung /
 //                  lengthInspiration) and falls at `down` per second (volumeLung /
 //                  lengthSpeech). Thorax, abdomen and neck are the lung scaled to their
-//                  maxima, a full speech breath being 0.2 of vital capacity. Nostril and
+//                  maxima, a full speech breath being BreatherMapping.fullBreath (0.2) of
+//                  vital capacity. Nostril and
 //                  mouth open on a trapezoid during the inspiration; the mouth also follows
 //                  the speech's amplitude.
 // breatherBreath   one inspiration sound: a take of the nose and of the mouth sounds, each
@@ -32,7 +33,7 @@
 		// 1 / jaw (0.25, a loud syllable after the speech gain) opens it fully.
 		var target = \target.ar(0), up = \up.ar(1), down = \down.ar(1);
 		var lung = Slew.ar(target, up, down);
-		var breath = lung / 0.2;
+		var breath = lung / BreatherMapping.fullBreath;
 		var open = EnvGen.ar(Env([0, 1, 1, 0], [openAttack, openSustain, openRelease]), \t_open.tr(0));
 		var speaking = Amplitude.ar(In.ar(speechBus), 0.01, 0.08) * jaw;
 		Out.ar(out, [lung, breath * volumeThorax, breath * volumeAbdomen, breath * neck,

@@ -1,0 +1,308 @@
+"""``breather oscquery``: one character's address space over OSCQuery, on sclang's behalf.
+
+SuperCollider cannot serve HTTP or mDNS, so ``b.publish(port, format)`` in sclang
+(``BreatherOSCQuery.sc``) writes a description of one mirror client (``oscquery_tree``),
+starts this process on it, and adds it as a client of the character's mirror in that
+format, on the same port number over UDP. One asyncio process then:
+
+- **listens** on UDP ``port`` for the mirror, from the character's sclang only (127.0.0.1 at
+  the description's ``oscPort``), and keeps the latest message of each method of the tree,
+  with its time tag; anything else is dropped with a log line (``mirror.Complaints``);
+- **serves** on TCP ``port`` the OSCQuery HTTP API: ``GET /path`` gives the node (its
+  ``VALUE`` the latest arguments received), ``GET /path?ATTRIBUTE`` one attribute,
+  ``GET /?HOST_INFO`` the host info. An unknown path is 404, an unknown attribute 400,
+  an attribute the node has not (yet) 204, each with a message;
+- **streams** over a WebSocket on the same port (the proposal's LISTEN extension): a client
+  sends ``{"COMMAND": "LISTEN", "DATA": "/path"}`` (or ``IGNORE``) and gets each message at
+  that method as a binary OSC bundle with its time tag;
+- **advertises** itself as ``_oscjson._tcp.local.`` with ``zeroconf``, on the interface it
+  binds (loopback by default).
+
+It exits on SIGINT or SIGTERM, or when the process that started it is gone (``--parent-pid``).
+Nothing that arrives is run: datagrams are read by python-osc and type-checked against the
+tree, WebSocket commands are JSON of two known keys, paths are looked up, never evaluated.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import http
+import json
+import logging
+import math
+import signal
+import socket
+import urllib.parse
+from collections.abc import Callable
+from typing import Any
+
+from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
+from pythonosc.osc_message import OscMessage
+from websockets.asyncio.server import ServerConnection, broadcast, serve
+from websockets.exceptions import ConnectionClosed
+from websockets.http11 import Request, Response
+from zeroconf import InterfaceChoice, IPVersion, ServiceInfo
+from zeroconf.asyncio import AsyncZeroconf
+
+from breather.loopback_http import host_allowed, is_loopback, response
+from breather.mirror import Complaints, Problem, listen_socket, timed_messages
+from breather.oscquery_tree import Description, Node, build_tree, find
+from breather.service import alive
+
+log = logging.getLogger("breather.oscquery")
+
+SERVICE_TYPE = "_oscjson._tcp.local."
+# The attributes a node may have (the proposal's core and optional ones that this serves).
+ATTRIBUTES = ("FULL_PATH", "CONTENTS", "TYPE", "ACCESS", "VALUE", "RANGE", "UNIT", "DESCRIPTION")
+EXTENSIONS = {"ACCESS": True, "VALUE": True, "RANGE": True, "DESCRIPTION": True, "UNIT": True, "LISTEN": True,
+              "TAGS": False, "EXTENDED_TYPE": False, "CLIPMODE": False, "CRITICAL": False, "PATH_CHANGED": False}
+OSC_TYPES = {"f": float, "i": int, "s": str}
+MAX_INCOMING = 4096  # bytes of a WebSocket command (a LISTEN names one path)
+PARENT_CHECK = 0.5  # seconds between looks at the parent process
+JSON_TYPE = "application/json"
+
+
+def _type_tags(params: list[Any]) -> str | None:
+    """The type tags of a message's arguments as python-osc read them, or None for other kinds."""
+    tags = []
+    for value in params:
+        if isinstance(value, bool):
+            return None
+        if isinstance(value, float):
+            if not math.isfinite(value):
+                return None
+            tags.append("f")
+        elif isinstance(value, int):
+            tags.append("i")
+        elif isinstance(value, str):
+            tags.append("s")
+        else:
+            return None
+    return "".join(tags)
+
+
+class _OscProtocol(asyncio.DatagramProtocol):
+    def __init__(self, take: Callable[[bytes, tuple[str, int]], None]):
+        self.take = take
+
+    def datagram_received(self, data: bytes, addr: tuple[str | Any, int]) -> None:
+        self.take(data, (str(addr[0]), int(addr[1])))
+
+
+class OSCQueryServer:
+    """The tree of one description, its latest values, and the three sockets that serve it."""
+
+    def __init__(self, description: Description, host: str = "127.0.0.1", port: int = 0, advertise: bool = True):
+        self.description = description
+        self.host, self.port, self.advertise = host, port, advertise
+        self.tree = build_tree(description)
+        self.methods: dict[str, Node] = {}
+        self._collect(self.tree)
+        self.latest: dict[str, tuple[float | None, list[Any]]] = {}
+        self.listeners: dict[str, set[ServerConnection]] = {path: set() for path in self.methods}
+        self.complaints = Complaints(log)
+        self.received = 0
+        self.service_name = ""
+
+    def _collect(self, node: Node) -> None:
+        if "TYPE" in node or "CONTENTS" not in node:
+            self.methods[node["FULL_PATH"]] = node
+        for child in node.get("CONTENTS", {}).values():
+            self._collect(child)
+
+    # The mirror's side.
+    def take(self, data: bytes, sender: tuple[str, int]) -> None:
+        if sender != ("127.0.0.1", self.description.osc_port):
+            self.complaints(Problem("not-the-character", "a datagram from another process than the character's "
+                                    "sclang"), sender)
+            return
+        messages = timed_messages(data)
+        if not messages:
+            self.complaints(Problem("not-osc", f"a datagram of {len(data)} bytes that is not OSC"), sender)
+        for tag, message in messages:
+            self.keep(tag, message, sender)
+
+    def keep(self, tag: float | None, message: OscMessage, sender: tuple[str, int]) -> None:
+        node = self.methods.get(message.address)
+        if node is None:
+            self.complaints(Problem("unknown-address", f"no such method in the tree: {message.address[:80]!r}"),
+                            sender)
+            return
+        params = list(message.params)
+        if _type_tags(params) != node.get("TYPE", ""):
+            self.complaints(Problem("bad-arguments", f"{message.address} takes {node.get('TYPE', 'nothing')!r}"),
+                            sender)
+            return
+        self.received += 1
+        if params:
+            self.latest[message.address] = (tag, params)
+        listening = self.listeners[message.address]
+        if listening:
+            # python-osc takes a float of Unix seconds for a tag, though it is annotated int.
+            builder = OscBundleBuilder(IMMEDIATELY if tag is None else tag)  # type: ignore[arg-type]
+            builder.add_content(message)
+            broadcast(listening, builder.build().dgram)
+
+    # The HTTP side.
+    def host_info(self) -> dict[str, Any]:
+        info: dict[str, Any] = {"NAME": f"Breather {self.description.name}", "EXTENSIONS": EXTENSIONS,
+                                "OSC_PORT": self.description.osc_port, "OSC_TRANSPORT": "UDP"}
+        if is_loopback(self.host):
+            info["OSC_IP"] = "127.0.0.1"  # the character's sclang runs beside this process
+        elif self.host not in ("0.0.0.0", ""):
+            info["OSC_IP"] = self.host
+        return info
+
+    def with_values(self, node: Node) -> Node:
+        """A copy of a node and those under it, each method with its latest VALUE."""
+        copy = {key: value for key, value in node.items() if key != "CONTENTS"}
+        latest = self.latest.get(node["FULL_PATH"])
+        if latest is not None and "TYPE" in node:
+            copy["VALUE"] = latest[1]
+        if "CONTENTS" in node:
+            copy["CONTENTS"] = {name: self.with_values(child) for name, child in node["CONTENTS"].items()}
+        return copy
+
+    def answer(self, target: str) -> tuple[http.HTTPStatus, Any]:
+        """The status and JSON (or message) of a GET of `target` (a path and an optional query)."""
+        raw_path, _, query = target.partition("?")
+        path = urllib.parse.unquote(raw_path)
+        if query == "HOST_INFO":
+            return http.HTTPStatus.OK, self.host_info()
+        attribute = urllib.parse.unquote(query)
+        if query and attribute not in ATTRIBUTES:
+            return http.HTTPStatus.BAD_REQUEST, (f"unknown attribute {attribute[:60]!r}; ask for one of "
+                                                 f"{', '.join(ATTRIBUTES)} or HOST_INFO")
+        node = find(self.tree, path)
+        if node is None:
+            return http.HTTPStatus.NOT_FOUND, f"no OSC address {path[:120]!r} here; GET / for the tree"
+        full = self.with_values(node)
+        if not query:
+            return http.HTTPStatus.OK, full
+        if attribute not in full:
+            return http.HTTPStatus.NO_CONTENT, ""
+        return http.HTTPStatus.OK, {attribute: full[attribute]}
+
+    def process_request(self, connection: ServerConnection, request: Request) -> Response | None:
+        host = request.headers.get("Host")
+        if not host_allowed(self.host, self.port, host):
+            log.warning("refused a request naming the host %r", (host or "")[:80])
+            return response(http.HTTPStatus.FORBIDDEN, b"Forbidden: this server answers only requests for "
+                            b"its own loopback address\n")
+        if request.headers.get("Upgrade", "").lower() == "websocket":
+            return None  # the WebSocket handshake goes on: LISTEN
+        status, body = self.answer(request.path)
+        if status == http.HTTPStatus.OK:
+            return response(status, json.dumps(body, allow_nan=False).encode(), JSON_TYPE,
+                            {"Access-Control-Allow-Origin": "*"})
+        if status != http.HTTPStatus.NO_CONTENT:
+            log.info("%d for %r", status.value, request.path[:120])
+        return response(status, f"{body}\n".encode() if body else b"")
+
+    # The WebSocket side (LISTEN, IGNORE).
+    async def socket(self, connection: ServerConnection) -> None:
+        listening: set[str] = set()
+        try:
+            async for message in connection:
+                self.command(connection, message, listening)
+        except ConnectionClosed:
+            pass
+        finally:
+            for path in listening:
+                self.listeners[path].discard(connection)
+
+    def command(self, connection: ServerConnection, message: str | bytes, listening: set[str]) -> None:
+        try:
+            asked = json.loads(message) if isinstance(message, str) else None
+        except json.JSONDecodeError:
+            asked = None
+        kind = asked.get("COMMAND") if isinstance(asked, dict) else None
+        path = asked.get("DATA") if isinstance(asked, dict) else None
+        if kind not in ("LISTEN", "IGNORE") or not isinstance(path, str):
+            self.complaints(Problem("bad-command", 'a WebSocket message other than {"COMMAND": "LISTEN" or '
+                                    '"IGNORE", "DATA": a path}'))
+            return
+        if path not in self.methods:
+            self.complaints(Problem("bad-command", f"{kind} of {path[:80]!r}, which is no method of the tree"))
+            return
+        if kind == "LISTEN":
+            self.listeners[path].add(connection)
+            listening.add(path)
+        else:
+            self.listeners[path].discard(connection)
+            listening.discard(path)
+
+    # Advertising.
+    def service_info(self) -> ServiceInfo:
+        wildcard = self.host in ("0.0.0.0", "")
+        addresses = [socket.inet_aton(a) for a in _all_ipv4()] if wildcard else [socket.inet_aton(self.host)]
+        name = f"Breather {self.description.name}"
+        return ServiceInfo(SERVICE_TYPE, f"{name}.{SERVICE_TYPE}", addresses=addresses, port=self.port,
+                           properties={"txtvers": "1"}, server=f"{socket.gethostname()}.local.")
+
+    async def run(self, stop: asyncio.Event, started: Callable[[OSCQueryServer], None] | None = None,
+                  parent_pid: int | None = None) -> None:
+        """Serve until `stop` is set (or the parent is gone). Raises OSError when a port cannot be had."""
+        loop = asyncio.get_running_loop()
+        sock = listen_socket(self.host, self.port)
+        self.port = sock.getsockname()[1]
+        transport, _ = await loop.create_datagram_endpoint(lambda: _OscProtocol(self.take), sock=sock)
+        zeroconf: AsyncZeroconf | None = None
+        try:
+            async with serve(self.socket, self.host, self.port, process_request=self.process_request,
+                             max_size=MAX_INCOMING, ping_interval=20, logger=log):
+                if self.advertise:
+                    interfaces = InterfaceChoice.All if self.host in ("0.0.0.0", "") else [self.host]
+                    zeroconf = AsyncZeroconf(interfaces=interfaces, ip_version=IPVersion.V4Only)
+                    info = self.service_info()
+                    await zeroconf.async_register_service(info, allow_name_change=True)
+                    self.service_name = info.name
+                if started is not None:
+                    started(self)
+                watcher = asyncio.create_task(_watch_parent(parent_pid, stop)) if parent_pid is not None else None
+                await stop.wait()
+                if watcher is not None:
+                    watcher.cancel()
+        finally:
+            if zeroconf is not None:
+                with contextlib.suppress(Exception):
+                    await zeroconf.async_unregister_all_services()
+                await zeroconf.async_close()
+            transport.close()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.host}:{self.port}/"
+
+
+def _all_ipv4() -> list[str]:
+    from zeroconf import get_all_addresses
+    return [a for a in get_all_addresses() if not a.startswith("127.")] or ["127.0.0.1"]
+
+
+async def _watch_parent(pid: int, stop: asyncio.Event) -> None:
+    while not stop.is_set():
+        await asyncio.sleep(PARENT_CHECK)
+        if not alive(pid):
+            log.warning("parent process %d is gone: stopping", pid)
+            stop.set()
+
+
+def serve_oscquery(description: Description, host: str, port: int, advertise: bool = True,
+                   parent_pid: int | None = None, started: Callable[[OSCQueryServer], None] | None = None) -> None:
+    """Serve until SIGINT, SIGTERM or the parent's end. Raises OSError when the port cannot be had."""
+    async def main() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        try:
+            await OSCQueryServer(description, host, port, advertise).run(stop, started, parent_pid)
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
+    asyncio.run(main())
+
+
+__all__ = ["ATTRIBUTES", "EXTENSIONS", "SERVICE_TYPE", "OSCQueryServer", "serve_oscquery"]

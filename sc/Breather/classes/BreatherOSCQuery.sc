@@ -1,0 +1,123 @@
+/*
+BreatherOSCQuery: one character's address space over OSCQuery, served on sclang's behalf.
+
+SuperCollider serves no HTTP and speaks no mDNS, so `Breather:publish` starts a Python
+process for it (`breather oscquery`, python/src/breather/oscquery.py) and feeds it: this
+writes a description of one mirror client (the character's name, the format, its complete
+mapping tables, the range and unit of each value from BreatherMapping.valueSpecs, the frame
+rate and sclang's own port) to a JSON file, starts the process on it, and adds it as a
+client of the character's mirror in that format, at 127.0.0.1 on the same port number over
+UDP. The process serves the tree over HTTP on that port (each method's VALUE the latest it
+received), streams values to WebSocket listeners, and advertises itself as _oscjson._tcp.
+
+`free` (also from `unpublish`, a new `publish` and the character's `free`) removes the
+client, stops the process by its pid and deletes the file. A process that stops by itself
+(a port in use, say) is posted, with its own message just above, and its client removed.
+*/
+BreatherOSCQuery {
+	var <character, <port, <format, <pid, <addr, file, stopping = false;
+
+	// Publish the client `format` (and `mapping`) of `character` at `port`: throws an Error,
+	// and starts nothing, for a bad port, format or mapping.
+	*new { |character, port, format = \values, mapping|
+		^super.new.init(character, this.checkPort(port), format, mapping)
+	}
+
+	*checkPort { |port|
+		if(port.isKindOf(Integer).not or: { port < 1 } or: { port > 65535 }) {
+			Error("Breather.publish: give a port, an Integer 1..65535 (TCP for HTTP, UDP for the mirror), not %"
+				.format(port.asCompileString)).throw
+		};
+		^port
+	}
+
+	init { |argCharacter, argPort, argFormat, mapping|
+		var made = BreatherFormat(argFormat, mapping, argCharacter.name);  // checks the format and mapping
+		character = argCharacter;
+		port = argPort;
+		format = made.format;
+		addr = NetAddr("127.0.0.1", port);
+		file = Platform.defaultTempDir +/+ "breather-oscquery-%-%-%.json".format(thisProcess.pid, character.name, port);
+		this.prWrite(this.description(made));
+		this.prStart;
+		character.addClient(addr, format, mapping);
+	}
+
+	// What the process is told, as an Event (written as JSON).
+	description { |made|
+		var specs = BreatherMapping.valueSpecs;
+		^(name: character.name, format: format, oscPort: NetAddr.langPort, rate: character.frameRate,
+			values: specs.collect { |spec| (min: spec.minval, max: spec.maxval, unit: spec.units) },
+			tables: made.tables)
+	}
+
+	url { ^"http://127.0.0.1:%/".format(port) }
+
+	running { ^pid.notNil }
+
+	free {
+		stopping = true;
+		if(character.freed.not) { character.removeClient(addr) };
+		pid !? { ("kill" + pid).unixCmd(postOutput: false) };
+		pid = nil;
+		File.delete(file);
+	}
+
+	printOn { |stream| stream << "BreatherOSCQuery(" << character.name.asCompileString << ", " << port << ")" }
+
+	prStart {
+		// An argument list, not a shell line: sh only joins the process's error output to what
+		// sclang posts; nothing given here is interpreted.
+		var command = ["/bin/sh", "-c", "exec \"$0\" \"$@\" 2>&1", BreatherSidecar.command, "oscquery",
+			"--description", file, "--port", port.asString, "--parent-pid", thisProcess.pid.asString];
+		pid = command.unixCmd({ |code, exitPid| this.prExited(code, exitPid) }, true);
+	}
+
+	prExited { |code, exitPid|
+		if(exitPid != pid) { ^this };
+		pid = nil;
+		if(stopping.not) {
+			"Breather.publish: the OSCQuery server of % on port % stopped (exit code %; see its message above)"
+				.format(character.name, port, code).warn;
+			if(character.freed.not) { character.removeClient(addr) };
+		}
+	}
+
+	prWrite { |event|
+		var out = File(file, "w");
+		if(out.isOpen.not) { Error("Breather.publish: cannot write %".format(file)).throw };
+		out.write(this.class.json(event));
+		out.close;
+	}
+
+	// JSON of Events, Arrays, Strings, Symbols, numbers (inf and nan as null), Booleans and nil.
+	*json { |x|
+		^case
+		{ x.isNil } { "null" }
+		{ x == true } { "true" }
+		{ x == false } { "false" }
+		{ x.isKindOf(Dictionary) } {
+			"{" ++ x.keys.asArray.collect(_.asString).sort.collect { |k|
+				this.json(k) ++ ": " ++ this.json(x[k.asSymbol] ?? { x[k] })
+			}.join(", ") ++ "}"
+		}
+		{ x.isKindOf(String) or: { x.isKindOf(Symbol) } } { this.prString(x.asString) }
+		{ x.isKindOf(SequenceableCollection) } { "[" ++ x.collect { |y| this.json(y) }.join(", ") ++ "]" }
+		{ x.isNumber } { if(x.isNaN or: { x.abs == inf }) { "null" } { x.asString } }
+		{ Error("BreatherOSCQuery: % has no JSON".format(x.asCompileString)).throw }
+	}
+
+	*prString { |s|
+		var out = CollStream.new;
+		out << $";
+		s.do { |c|
+			case
+			{ c == $" } { out << "\\\"" }
+			{ c == $\\ } { out << "\\\\" }
+			{ c.ascii >= 0 and: { c.ascii < 32 } } { out << "\\u%".format(c.ascii.asHexString(4)) }
+			{ out << c }
+		};
+		out << $";
+		^out.contents
+	}
+}
