@@ -109,7 +109,7 @@ def test_the_tree_has_containers_down_to_each_method():
     assert tree["FULL_PATH"] == "/" and tree["ACCESS"] == 0
     avatar = tree["CONTENTS"]["avatar"]
     assert avatar["FULL_PATH"] == "/avatar" and avatar["CONTENTS"]["parameters"]["FULL_PATH"] == "/avatar/parameters"
-    assert find(tree, "/avatar/parameters/M")["TYPE"] == "f"
+    assert (find(tree, "/avatar/parameters/M") or {}).get("TYPE") == "f"
     assert find(tree, "/avatar/parameters/") is find(tree, "/avatar/parameters")
     assert find(tree, "/avatar/nothing") is None and find(tree, "avatar") is None and find(tree, "//avatar") is None
 

@@ -1,0 +1,97 @@
+"""``breather oscquery`` as a process, without sclang: a description written here, a mirror
+played from a socket here, an HTTP and a WebSocket client; and its refusals."""
+
+from __future__ import annotations
+
+import http.client
+import json
+import socket
+import subprocess
+import time
+
+import pytest
+from commands import BREATHER, breather
+from pythonosc.osc_bundle_builder import OscBundleBuilder
+from pythonosc.osc_message_builder import OscMessageBuilder
+from test_oscquery_e2e import free_tcp_and_udp_port
+from websockets.sync.client import connect
+
+from breather.mirror import timed_messages
+from breather.protocol import MIRROR_VALUES, mirror_address
+
+
+def description(osc_port: int) -> dict:
+    return {"name": "ada", "format": "values", "oscPort": osc_port, "rate": 60,
+            "values": {v: {"min": 0, "max": 1, "unit": ""} for v in MIRROR_VALUES},
+            "tables": {"values": [{"from": v, "to": v, "scale": 1, "offset": 0, "min": None, "max": None}
+                                  for v in MIRROR_VALUES]}}
+
+
+def frame(lung: float, tag: float) -> bytes:
+    bundle = OscBundleBuilder(tag)  # type: ignore[arg-type]  # a float of Unix seconds, as python-osc takes it
+    message = OscMessageBuilder(mirror_address("ada", "lung"))
+    message.add_arg(lung, "f")
+    bundle.add_content(message.build())
+    return bundle.build().dgram
+
+
+def get(port: int, target: str) -> tuple[int, str]:
+    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
+    try:
+        connection.request("GET", target)
+        answer = connection.getresponse()
+        return answer.status, answer.read().decode()
+    finally:
+        connection.close()
+
+
+@pytest.fixture
+def character_socket():
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # plays the character's sclang
+    sock.bind(("127.0.0.1", 0))
+    yield sock
+    sock.close()
+
+
+def test_it_serves_the_latest_values_and_streams_them(tmp_path, character_socket):
+    path = tmp_path / "ada.json"
+    path.write_text(json.dumps(description(character_socket.getsockname()[1])))
+    port = free_tcp_and_udp_port()
+    proc = subprocess.Popen([BREATHER, "oscquery", "--description", str(path), "--port", str(port), "--no-zeroconf"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        assert f"at http://127.0.0.1:{port}/" in proc.stdout.readline()
+        with connect(f"ws://127.0.0.1:{port}/", open_timeout=5) as ws:
+            ws.send(json.dumps({"COMMAND": "LISTEN", "DATA": mirror_address("ada", "lung")}))
+            time.sleep(0.2)  # the command is read before the frames come
+            sent = [(0.1 * i, 1767225600 + i / 60) for i in range(1, 6)]
+            for lung, tag in sent:
+                character_socket.sendto(frame(lung, tag), ("127.0.0.1", port))
+            received = [ws.recv(timeout=5) for _ in sent]
+        assert all(isinstance(data, bytes) for data in received), "LISTEN sends binary OSC"
+        streamed = [timed_messages(data)[0] for data in received if isinstance(data, bytes)]
+        for (got_tag, message), (lung, sent_tag) in zip(streamed, sent, strict=True):
+            assert got_tag == pytest.approx(sent_tag, abs=1e-6) and message.params[0] == pytest.approx(lung)
+        status, body = get(port, mirror_address("ada", "lung") + "?VALUE")
+        assert status == 200 and json.loads(body)["VALUE"] == [pytest.approx(0.5)]
+        assert get(port, "/breather/ada/nothing")[0] == 404
+    finally:
+        proc.terminate()
+        assert proc.wait(10) == 0
+
+
+def test_it_refuses_a_bad_description_and_a_port_in_use(tmp_path, character_socket):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(description(character_socket.getsockname()[1]) | {"format": "midi"}))
+    result = breather("oscquery", "--description", str(bad), "--port", "9999", "--no-zeroconf")
+    assert result.returncode == 2 and "format 'midi'" in result.stderr
+    result = breather("oscquery", "--description", str(tmp_path / "missing.json"), "--port", "9999")
+    assert result.returncode == 2 and "cannot read the description" in result.stderr
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(description(character_socket.getsockname()[1])))
+    result = breather("oscquery", "--description", str(good), "--port", "70000")
+    assert result.returncode == 2 and "not a port number" in result.stderr
+    taken = character_socket.getsockname()[1]  # its UDP port is in use
+    result = breather("oscquery", "--description", str(good), "--port", str(taken), "--no-zeroconf")
+    assert result.returncode == 2 and "cannot serve OSCQuery" in result.stderr and result.stdout == ""
