@@ -23,7 +23,7 @@ from zeroconf import IPVersion, ServiceBrowser, ServiceListener, Zeroconf
 
 from breather.mirror import timed_messages
 from breather.oscquery import SERVICE_TYPE
-from breather.protocol import MIRROR_FORMAT_EVENTS, MIRROR_VALUES, mirror_address
+from breather.protocol import MIRROR_FORMAT_EVENTS, MIRROR_VALUES, State, mirror_address
 from breather.takes import free_port
 
 TEXT = "The lighthouse keeper woke before dawn. He climbed the narrow stairs and wiped the lenses."
@@ -178,8 +178,9 @@ def test_a_client_finds_reads_and_follows_a_published_character(published):
             except TimeoutError:
                 pass
     assert any("E2E SPOKEN" in line for line in lines), "".join(lines)[-3000:]
-    for value in ("lung", "thorax", "abdomen", "mouth", "state"):
+    for value in ("lung", "thorax", "abdomen", "mouth"):
         assert len(set(polled[value])) > 5, f"VALUE of {value} changes while the character speaks: {polled[value][:20]}"
+    assert {State.INSPIRATION, State.EXPIRATION} <= set(polled["state"]), "the state breathes in and speaks"
     for value, seen in polled.items():
         assert all(ranges[value]["MIN"] - 1e-6 <= x <= ranges[value]["MAX"] + 1e-6 for x in seen), \
             f"{value} stays within its RANGE {ranges[value]}: {min(seen)} .. {max(seen)}"
