@@ -28,6 +28,16 @@ def start_sclang(script: Path, extra_env: dict[str, str]) -> tuple[subprocess.Po
     return proc, tmp
 
 
+def read_lines(proc: subprocess.Popen) -> tuple[list[str], threading.Thread]:
+    """What a started sclang prints, collected line by line as it comes, by a thread."""
+    lines: list[str] = []
+    stdout = proc.stdout
+    assert stdout is not None
+    reader = threading.Thread(target=lambda: lines.extend(stdout), daemon=True)
+    reader.start()
+    return lines, reader
+
+
 @dataclass
 class Received:
     """One message as a client got it: when (Unix time, the kernel's receive time where it can

@@ -17,7 +17,7 @@ import time
 
 import pytest
 from pythonosc.osc_message_builder import OscMessageBuilder
-from sclang import ROOT, start_sclang
+from sclang import ROOT, read_lines, start_sclang
 from websockets.sync.client import connect
 from zeroconf import IPVersion, ServiceBrowser, ServiceListener, Zeroconf
 
@@ -94,11 +94,7 @@ def published():
            "BREATHER_OSCQUERY_PORT": str(port), "BREATHER_BUSY_PORT": str(busy.getsockname()[1]),
            "BREATHER_OSCQUERY_FORMAT": "values", "BREATHER_TEXT": TEXT}
     proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "oscquery.scd", env)
-    lines: list[str] = []
-    stdout = proc.stdout
-    assert stdout is not None
-    reader = threading.Thread(target=lambda: lines.extend(stdout), daemon=True)
-    reader.start()
+    lines, reader = read_lines(proc)
     try:
         yield {"port": port, "lines": lines, "found": found, "proc": proc}
     finally:

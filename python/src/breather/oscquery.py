@@ -31,7 +31,6 @@ import http
 import json
 import logging
 import math
-import signal
 import socket
 import urllib.parse
 from collections.abc import Callable
@@ -45,7 +44,7 @@ from websockets.http11 import Request, Response
 from zeroconf import InterfaceChoice, IPVersion, ServiceInfo
 from zeroconf.asyncio import AsyncZeroconf
 
-from breather.loopback_http import host_allowed, is_loopback, response
+from breather.loopback_http import host_allowed, is_loopback, response, run_until_signalled
 from breather.mirror import Complaints, Problem, listen_socket, timed_messages
 from breather.oscquery_tree import Description, Node, build_tree, find
 from breather.service import alive
@@ -292,17 +291,7 @@ async def _watch_parent(pid: int, stop: asyncio.Event) -> None:
 def serve_oscquery(description: Description, host: str, port: int, advertise: bool = True,
                    parent_pid: int | None = None, started: Callable[[OSCQueryServer], None] | None = None) -> None:
     """Serve until SIGINT, SIGTERM or the parent's end. Raises OSError when the port cannot be had."""
-    async def main() -> None:
-        stop = asyncio.Event()
-        loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, stop.set)
-        try:
-            await OSCQueryServer(description, host, port, advertise).run(stop, started, parent_pid)
-        finally:
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                loop.remove_signal_handler(sig)
-    asyncio.run(main())
-
+    server = OSCQueryServer(description, host, port, advertise)
+    run_until_signalled(lambda stop: server.run(stop, started, parent_pid))
 
 __all__ = ["ATTRIBUTES", "EXTENSIONS", "SERVICE_TYPE", "OSCQueryServer", "serve_oscquery"]

@@ -36,7 +36,6 @@ import http
 import json
 import logging
 import math
-import signal
 import time
 from collections.abc import Callable
 from importlib import resources
@@ -47,7 +46,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
 from breather import __version__
-from breather.loopback_http import TEXT, host_allowed, response
+from breather.loopback_http import TEXT, host_allowed, response, run_until_signalled
 from breather.mirror import Complaints, Handshakes, Problem, Received, listen_socket, read_datagram
 
 log = logging.getLogger("breather.view")
@@ -205,14 +204,5 @@ class Viewer:
 def view(osc_host: str, osc_port: int, http_host: str, http_port: int,
          started: Callable[[Viewer], None] | None = None) -> None:
     """Serve until SIGINT or SIGTERM. Raises OSError when a port cannot be had."""
-    async def main() -> None:
-        stop = asyncio.Event()
-        loop = asyncio.get_running_loop()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, stop.set)
-        try:
-            await Viewer(osc_host, osc_port, http_host, http_port).run(stop, started)
-        finally:
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                loop.remove_signal_handler(sig)
-    asyncio.run(main())
+    viewer = Viewer(osc_host, osc_port, http_host, http_port)
+    run_until_signalled(lambda stop: viewer.run(stop, started))
