@@ -36,10 +36,15 @@ from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 # none. espeak-ng's sound of an utterance depends, by a few samples, on what the same process
 # said before it; with renders ahead on several TTS workers which worker says what depends on
 # timing, and a render with a cold cache would no longer be the same, byte for byte, as another.
-# Asked one after another, the groups go to the sidecar's two TTS workers (its default; more
-# would change each one's history too) in a fixed order. TTS is not what an offline render
-# waits for: 2 s of espeak-ng for 20 minutes of speech.
+# Asked one after another, the groups go to one TTS worker, in a fixed order: a second would
+# only sit idle (about 38 MiB of the render's peak). TTS is not what an offline render waits
+# for: 2 s of espeak-ng for 20 minutes of speech.
 PREFETCH_GROUPS = 0
+RENDER_TTS_WORKERS = 1
+
+# Qt's WebEngine, which sclang loads at start-up, starts two helper processes (about 90 MiB)
+# that a headless take never uses; in a single process it starts none.
+_HEADLESS_WEBENGINE = "--single-process"
 
 
 # The file that marks a folder as Breather's class library.
@@ -116,7 +121,7 @@ def sclang_command(script: Path, work: Path) -> list[str]:
 
 def sclang_env(extra: dict[str, str]) -> dict[str, str]:
     """The environment of a headless sclang (Qt offscreen; no sandbox when root)."""
-    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", **extra}
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "QTWEBENGINE_CHROMIUM_FLAGS": _HEADLESS_WEBENGINE, **extra}
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"
     return env
@@ -309,9 +314,10 @@ def default_passage() -> Path:
 @contextlib.contextmanager
 def _sidecar(port: int) -> Iterator[Callable[[], None]]:
     """A sidecar of this run's own, stopped by its handle afterwards (or before, by the function
-    it yields), each group request rendering the next PREFETCH_GROUPS at once."""
+    it yields), on RENDER_TTS_WORKERS, each group request rendering the next PREFETCH_GROUPS at once."""
     proc = subprocess.Popen([sys.executable, "-m", "breather", "serve", "--port", str(port),
-                             "--parent-pid", str(os.getpid()), "--prefetch", str(PREFETCH_GROUPS)],
+                             "--parent-pid", str(os.getpid()), "--prefetch", str(PREFETCH_GROUPS),
+                             "--tts-workers", str(RENDER_TTS_WORKERS)],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     def stop() -> None:
