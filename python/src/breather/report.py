@@ -327,6 +327,18 @@ def load_plotting() -> Any:
     return plt
 
 
+def _channel_mean(block: np.ndarray) -> np.ndarray:
+    """The mean of a block's channels (frames x channels), a column at a time: numpy's sum
+    along the short axis of a frames x 2 block takes ten times as long."""
+    if block.shape[1] == 1:
+        return block[:, 0]
+    mixed = block[:, 0].astype(np.float32)  # a copy, to add the other channels to
+    for channel in range(1, block.shape[1]):
+        mixed += block[:, channel]
+    mixed /= block.shape[1]
+    return mixed
+
+
 def envelope(sound: Sound, start: int, stop: int, columns: int = PLOT_COLUMNS
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The waveform (the channels' mean) from sample `start` to `stop` as at most `columns`
@@ -336,7 +348,7 @@ def envelope(sound: Sound, start: int, stop: int, columns: int = PLOT_COLUMNS
     lows, highs = [], []
     # Blocks of whole columns, so that no column spans two blocks.
     for block in sound.blocks(start, start + usable, size=width * max(1, BLOCK_FRAMES // width)):
-        mixed = block[:, 0] if block.shape[1] == 1 else block.sum(axis=1, dtype=np.float32) / block.shape[1]
+        mixed = _channel_mean(block)
         shaped = mixed.reshape(-1, width)
         lows.append(shaped.min(axis=1))
         highs.append(shaped.max(axis=1))
