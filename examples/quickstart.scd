@@ -19,7 +19,7 @@ b.set(\capacityLung, 35, \mouthVsNose, 0.1, \amplitudeBreathingSound, 0.9, \pros
 b.say("But when I am anxious, I breathe fast and shallow, and I need air far more often than usual.");
 // Pin a low-level value by hand: a long, slow inspiration.
 b.set(\lengthInspiration, 1.2);
-// Or a whole preset: \neutral, \calm, \anxious, \elderly, \asthmatic, \loud.
+// Or a whole preset (BreathParams.presets.keys): \calm, \anxious, \elderly, \asthmatic, \loud, \tired, \trained.
 b.preset(\elderly);
 
 // 4. Mirror the signals to an animation client (try examples/mirror_client.py), each frame

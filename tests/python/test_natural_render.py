@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +82,14 @@ def test_the_lung_keeps_within_the_speaking_range(default_take, tmp_path):
     assert lung(tmp_path / "paper").min() >= -1e-4, "the paper's lung comes back to rest, never below"
 
 
+PARAMS_HELP = Path(__file__).parents[2] / "sc" / "Breather" / "HelpSource" / "Classes" / "BreathParams.schelp"
+
+
+def help_presets(help_text: str) -> list[str]:
+    """The presets of the table in BreathParams' help, by their rows ("## \\name || ...")."""
+    return re.findall(r"^## \\(\w+) \|\|", help_text, flags=re.MULTILINE)
+
+
 # The directions BreathParams.schelp gives for each preset, against the neutral take.
 PRESET_DIRECTIONS = {
     "calm": {"cycle_mean_s": +1, "breath_to_speech_db": -1},
@@ -88,6 +97,8 @@ PRESET_DIRECTIONS = {
     "elderly": {"cycle_mean_s": -1},
     "asthmatic": {"cycle_mean_s": -1, "inspiration_share": +1},
     "loud": {"cycle_mean_s": -1, "breath_to_speech_db": +1},
+    "tired": {"cycle_mean_s": +1, "breath_to_speech_db": +1},
+    "trained": {"cycle_mean_s": +1, "breath_to_speech_db": -1},
 }
 
 
@@ -102,8 +113,8 @@ def test_each_preset_moves_the_figures_the_way_its_help_says(preset, default_tak
 
 
 def test_the_presets_help_names_each_direction():
-    help_file = Path(__file__).parents[2] / "sc" / "Breather" / "HelpSource" / "Classes" / "BreathParams.schelp"
-    help_text = help_file.read_text()
+    help_text = PARAMS_HELP.read_text()
+    assert set(help_presets(help_text)) == {"neutral", *PRESET_DIRECTIONS}, "a preset of the help has no direction here"
     for preset, directions in PRESET_DIRECTIONS.items():
         line = next(line for line in help_text.splitlines() if line.startswith(f"## \\{preset} ||"))
         for key in directions:

@@ -14,6 +14,7 @@ from importlib import metadata
 
 import pytest
 from sclang import ROOT, start_sclang
+from test_natural_render import PARAMS_HELP, help_presets
 
 from breather import groups, protocol
 
@@ -58,6 +59,11 @@ def test_the_placement_styles_are_one(facts: dict) -> None:
     assert facts["defaultStyle"] == protocol.DEFAULT_STYLE
     assert facts["defaultSeed"] == protocol.DEFAULT_SEED
     assert facts["maxSeed"] == protocol.MAX_SEED
+
+
+def test_the_help_gives_every_preset_and_no_other(facts: dict) -> None:
+    # The presets live in BreathParams; its help's table gives each one's reason and directions.
+    assert facts["presets"] == sorted(help_presets(PARAMS_HELP.read_text()))
 
 
 def test_frames_carry_the_states_last(facts: dict) -> None:

@@ -160,7 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("files", nargs="+", metavar="FILE", help="texts (UTF-8), rendered in one session")
     render.add_argument("--out", required=True, metavar="DIR", help="output folder")
     render.add_argument("--preset", default="neutral", metavar="NAME",
-                        help="neutral, calm, anxious, elderly, asthmatic or loud (default neutral)")
+                        help="a preset of BreathParams (its help lists them), e.g. calm (default neutral)")
     render.add_argument("--set", action="append", default=[], type=_setting, metavar="name=value",
                         help="a BreathParams value, e.g. capacityLung=80 (repeatable)")
     render.add_argument("--stems", action="store_true", help="also keep NAME-stems.wav (sound, controls, speech)")

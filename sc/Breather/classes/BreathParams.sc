@@ -67,7 +67,8 @@ BreathParams {
 		extraKeys = [\tidalRate, \tidalVolume];
 		// Mood, age and health, after physiology.md: calm breathing is long and deep, anxious
 		// breathing fast and shallow; older speakers say less on a breath; people with asthma
-		// inspire more slowly and more often; louder speech starts from higher volumes.
+		// inspire more slowly and more often; louder speech starts from higher volumes. The
+		// tired and trained speakers are not from physiology.md (see BreathParams' help).
 		presets = IdentityDictionary[
 			\neutral -> [],
 			\calm -> [\capacityLung, 110, \mouthVsNose, 0.8, \prosodyRate, 0.9, \amplitudeBreathingSound, 0.25, \tidalRate, 10],
@@ -75,7 +76,11 @@ BreathParams {
 				\openingInspirationChannels, 0.9, \tidalRate, 22],
 			\elderly -> [\capacityLung, 45, \normSyllables, 1.4, \prosodyRate, 0.85, \amplitudeBreathingSound, 0.6],
 			\asthmatic -> [\capacityLung, 40, \lengthInspiration, 1.0, \amplitudeBreathingSound, 0.8, \tidalRate, 20],
-			\loud -> [\speakingLoudness, 2.5, \capacityLung, 80, \amplitudeBreathingSound, 0.7]
+			\loud -> [\speakingLoudness, 2.5, \capacityLung, 80, \amplitudeBreathingSound, 0.7],
+			\tired -> [\prosodyRate, 0.8, \capacityLung, 50, \speakingLoudness, 0.7, \amplitudeBreathingSound, 0.7,
+				\mouthVsNose, 0.7, \amplitudeNeckMotion, 1.5],
+			\trained -> [\capacityLung, 100, \normSyllables, 2.4, \amplitudeBreathingSound, 0.3, \thoraxVsAbdomen, 0.3,
+				\mouthVsNose, 0.4]
 		];
 		lowLevelKeys.do { |key| specs[key].default = this.new.lowLevel[key] };
 	}
