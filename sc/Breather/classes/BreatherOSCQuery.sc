@@ -11,8 +11,9 @@ UDP. The process serves the tree over HTTP on that port (each method's VALUE the
 received), streams values to WebSocket listeners, and advertises itself as _oscjson._tcp.
 
 `free` (also from `unpublish`, a new `publish` and the character's `free`) removes the
-client, stops the process by its pid and deletes the file. A process that stops by itself
-(a port in use, say) is posted, with its own message just above, and its client removed.
+client, stops the process by its pid and deletes the file; so does the library's shutdown
+or recompile (ShutDown), which would otherwise leave the port held. A process that stops by
+itself (a port in use, say) is posted, with its own message just above, and its client removed.
 */
 BreatherOSCQuery {
 	var <character, <port, <format, <pid, <addr, file, stopping = false;
@@ -40,8 +41,11 @@ BreatherOSCQuery {
 		file = Platform.defaultTempDir +/+ "breather-oscquery-%-%-%.json".format(thisProcess.pid, character.name, port);
 		this.prWrite(this.description(made));
 		this.prStart;
+		ShutDown.add(this);
 		character.addClient(addr, format, mapping);
 	}
+
+	doOnShutDown { this.free }
 
 	// What the process is told, as an Event (written as JSON).
 	description { |made|
@@ -56,6 +60,7 @@ BreatherOSCQuery {
 	running { ^pid.notNil }
 
 	free {
+		ShutDown.remove(this);
 		stopping = true;
 		if(character.freed.not) { character.removeClient(addr) };
 		pid !? { ("kill" + pid).unixCmd(postOutput: false) };
