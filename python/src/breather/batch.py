@@ -44,7 +44,7 @@ import os
 import re
 import tempfile
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -136,11 +136,39 @@ def read_speakers(path: Path | None) -> dict[str, dict[str, Any]]:
     return speakers
 
 
+def _cell(value: Any) -> str:
+    return "" if value is None else str(value).strip()
+
+
+def check_settings(merged: dict[str, Any], known: Sequence[str]) -> tuple[str, str, int, list[tuple[str, float]]]:
+    """A take's preset, style, seed and parameter settings from `merged` (names to values, empty
+    ones as absent), every key outside `known` a BreathParams parameter; ValueError says what is wrong."""
+    preset = _cell(merged.get("preset")) or "neutral"
+    if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,40}", preset):
+        raise ValueError(f"preset {preset[:40]!r} is not a preset name")
+    style = check_style(_cell(merged.get("style")) or DEFAULT_STYLE)
+    seed_text = _cell(merged.get("seed")) or str(DEFAULT_SEED)
+    if not re.fullmatch(r"\d+", seed_text) or int(seed_text) > MAX_SEED:
+        raise ValueError(f"seed {seed_text!r} is not a whole number 0..{MAX_SEED}")
+    settings = []
+    for name, value in merged.items():
+        if name in known:
+            continue
+        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9]{0,40}", str(name)):
+            raise ValueError(f"{str(name)[:40]!r} is not a parameter name")
+        try:
+            number_value = float(_cell(value))
+        except ValueError:
+            raise ValueError(f"{name}: {_cell(value)[:40]!r} is not a number") from None
+        if number_value != number_value or number_value in (float("inf"), float("-inf")):
+            raise ValueError(f"{name}: {_cell(value)!r} is not a finite number")
+        settings.append((str(name), number_value))
+    return preset, style, int(seed_text), settings
+
+
 def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, Any]], seen: set[str]) -> Line:
     """A Line from a raw row, with `error` set when it is bad (never raises)."""
-    def cell(value: Any) -> str:
-        return "" if value is None else str(value).strip()
-
+    cell = _cell
     raw_id = cell(row.get("id"))
     line = Line(number, raw_id)
     if not ID_PATTERN.fullmatch(raw_id):
@@ -164,26 +192,7 @@ def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, A
         line.error = "the text is empty"
         return line
     try:
-        line.preset = cell(merged.get("preset")) or "neutral"
-        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,40}", line.preset):
-            raise ValueError(f"preset {line.preset[:40]!r} is not a preset name")
-        line.style = check_style(cell(merged.get("style")) or DEFAULT_STYLE)
-        seed_text = cell(merged.get("seed")) or str(DEFAULT_SEED)
-        if not re.fullmatch(r"\d+", seed_text) or int(seed_text) > MAX_SEED:
-            raise ValueError(f"seed {seed_text!r} is not a whole number 0..{MAX_SEED}")
-        line.seed = int(seed_text)
-        for name, value in merged.items():
-            if name in KNOWN_COLUMNS:
-                continue
-            if not re.fullmatch(r"[A-Za-z][A-Za-z0-9]{0,40}", str(name)):
-                raise ValueError(f"column {str(name)[:40]!r} is not a parameter name")
-            try:
-                number_value = float(cell(value))
-            except ValueError:
-                raise ValueError(f"{name}: {cell(value)[:40]!r} is not a number") from None
-            if number_value != number_value or number_value in (float("inf"), float("-inf")):
-                raise ValueError(f"{name}: {cell(value)!r} is not a finite number")
-            line.settings.append((str(name), number_value))
+        line.preset, line.style, line.seed, line.settings = check_settings(merged, KNOWN_COLUMNS)
     except ValueError as error:
         line.error = str(error)
     return line

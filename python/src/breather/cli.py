@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from breather import __version__, batch, cache, groups, progress, report, speech, stats, syllables, takes, tts
+from breather import __version__, batch, cache, dialogue, groups, progress, report, speech, stats, syllables, takes, tts
 from breather import keys as keyframes
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
@@ -164,6 +164,10 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--set", action="append", default=[], type=_setting, metavar="name=value",
                         help="a BreathParams value, e.g. capacityLung=80 (repeatable)")
     render.add_argument("--stems", action="store_true", help="also keep NAME-stems.wav (sound, controls, speech)")
+    render.add_argument("--dialogue", action="store_true",
+                        help="each FILE is a dialogue script (NAME: line, @NAME preset=... for the cast): one take, "
+                             "NAME.wav the mix and NAME-C.wav a stem per character C; the options above are the "
+                             "cast's defaults (see README)")
     _seed_option(render)
     render.add_argument("--breath-sounds", default=None, metavar="DIR",
                         help="a folder of in-breath recordings, nose*.wav and mouth*.wav (default: sounds/breaths)")
@@ -412,6 +416,8 @@ def _run_serve(args: argparse.Namespace) -> str:
 
 
 def _run_render(args: argparse.Namespace) -> str:
+    if args.dialogue:
+        return _run_dialogue(args)
     texts = []
     for name in args.files:  # every file is read and checked before anything is rendered
         text = _read_text(name)
@@ -427,6 +433,33 @@ def _run_render(args: argparse.Namespace) -> str:
         raise UsageError(str(error), error.status) from None
     finally:
         bar.close()
+    return _files_and_stats(files)
+
+
+def _run_dialogue(args: argparse.Namespace) -> str:
+    """``render --dialogue``: every script is read and checked, then each rendered in a session of its own."""
+    if args.stems:
+        raise UsageError("--dialogue writes a stem per character; --stems is for takes of one text")
+    defaults = dialogue.Character("", args.preset, args.style, args.seed, settings=list(args.set))
+    scripts = {}
+    for name in args.files:
+        take = os.path.splitext(os.path.basename(name))[0] or "take"
+        if take in scripts:
+            raise UsageError(f"two scripts would make takes of one name: {take}")
+        try:
+            scripts[take] = dialogue.parse_script(_read_text(name), name, defaults)
+        except dialogue.ScriptError as error:
+            raise UsageError(str(error)) from None
+    sounds = _breath_sounds(args.breath_sounds)
+    files: list[Path] = []
+    for take, script in scripts.items():
+        bar = progress.Progress.for_terminal(args.quiet)
+        try:
+            files += dialogue.render(script, take, Path(args.out), sounds, plot=not args.no_plot, progress=bar)
+        except takes.TakeError as error:
+            raise UsageError(str(error), error.status) from None
+        finally:
+            bar.close()
     return _files_and_stats(files)
 
 

@@ -201,6 +201,11 @@ def _move_into_place(out: Path, paths: list[Path]) -> list[Path]:
     return placed
 
 
+def settings_text(settings: list[tuple[str, float]]) -> str:
+    """Parameter settings as the scripts read them (BreatherRender.paramsFrom): "name=value;name=value"."""
+    return ";".join(f"{k}={v!r}" for k, v in settings)
+
+
 def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[tuple[str, float]],
            stems: bool = False, sidecar_port: int | None = None, style: str = DEFAULT_STYLE,
            seed: int = DEFAULT_SEED, breath_sounds: Path | None = None, plot: bool = True,
@@ -236,24 +241,12 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
             jobs.append(f"{folder / 'source.txt'}\t{folder}\n")
         (work / "jobs.tsv").write_text("".join(jobs))
         env = {"BREATHER_JOBS": str(work / "jobs.tsv"), "BREATHER_PRESET": preset,
-               "BREATHER_SET": ";".join(f"{k}={v!r}" for k, v in settings),
+               "BREATHER_SET": settings_text(settings),
                "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0",
                "BREATHER_STYLE": style, "BREATHER_SEED": str(seed),
                "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
-        # While sclang runs: the sidecar starts (the two take about as long), and the
-        # plotting library loads (it takes as long as the plot).
-        with _sidecar(port) as stop_sidecar:
-            def nrt_begins(job: int) -> None:
-                # The last text has all its groups, and the cache keeps their files without
-                # the sidecar: it stops, its memory freed for the NRT render, and the plotting
-                # library loads meanwhile (it takes about as long as the plot).
-                if job == len(texts) - 1:
-                    stop_sidecar()
-                    if plot:
-                        threading.Thread(target=report.load_plotting, daemon=True).start()
-
-            run_sclang("render.scd", env, work, limit=600 + sum(len(t) for _, t in texts) / 20,
-                       progress=progress, sizes=[len(t.encode("utf-8")) for _, t in texts], on_phase=nrt_begins)
+        run_with_sidecar("render.scd", env, work, port, limit=600 + sum(len(t) for _, t in texts) / 20,
+                         sizes=[len(t.encode("utf-8")) for _, t in texts], plot=plot, progress=progress)
         try:
             finished = []
             for i, (name, text) in enumerate(texts):
@@ -267,6 +260,25 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
         return _move_into_place(out, [path for paths in finished for path in paths])
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, limit: float, sizes: list[int],
+                     plot: bool, progress: Progress | None = None) -> str:
+    """Run an offline render's script (``run_sclang``) with a sidecar of its own on `port`, for
+    texts of byte `sizes`; its output."""
+    # While sclang runs: the sidecar starts (the two take about as long), and the
+    # plotting library loads (it takes as long as the plot).
+    with own_sidecar(port) as stop_sidecar:
+        def nrt_begins(job: int) -> None:
+            # The last text has all its groups, and the cache keeps their files without
+            # the sidecar: it stops, its memory freed for the NRT render, and the plotting
+            # library loads meanwhile (it takes about as long as the plot).
+            if job == len(sizes) - 1:
+                stop_sidecar()
+                if plot:
+                    threading.Thread(target=report.load_plotting, daemon=True).start()
+
+        return run_sclang(script, env, work, limit=limit, progress=progress, sizes=sizes, on_phase=nrt_begins)
 
 
 def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) -> list[Path]:
@@ -307,7 +319,7 @@ def default_passage() -> Path:
 
 
 @contextlib.contextmanager
-def _sidecar(port: int) -> Iterator[Callable[[], None]]:
+def own_sidecar(port: int) -> Iterator[Callable[[], None]]:
     """A sidecar of this run's own, stopped by its handle afterwards (or before, by the function
     it yields), each group request rendering the next PREFETCH_GROUPS at once."""
     proc = subprocess.Popen([sys.executable, "-m", "breather", "serve", "--port", str(port),

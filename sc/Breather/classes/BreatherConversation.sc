@@ -12,6 +12,7 @@ sidecar has not measured it yet, so the gap is right to within the breath's vari
 turn in its own queue) just answers when it can. `overlap` (seconds, default 0) makes
 answers come that much earlier, into the end of the question. The characters should mirror
 to the same clients (addClient on each) for an animation to see the whole exchange.
+Offline, BreatherDialogue (`breather render --dialogue`) follows the same rule, `answerSpeech`.
 */
 BreatherConversation {
 	// The median gap between a question's end and an answer begun with an in-breath (Torreira et al. 2015).
@@ -72,12 +73,16 @@ BreatherConversation {
 		var answerer = turns[i][0];
 		var speechEnd = speaker.epoch + group[\time] + group[\duration];
 		var lead = answerer.lead + this.firstInspiration(answerer, turns[i][1]);
-		var when = speechEnd + answerGap - overlap - lead;
+		var when = this.class.answerSpeech(speechEnd, overlap) - lead;
 		SystemClock.schedAbs(when.max(Main.elapsedTime), {
 			if(finished.not and: { answerer.freed.not }) { this.prSay(i) };
 			nil
 		});
 	}
+
+	// The timing rule of an answer, live and offline (BreatherDialogue): its first voiced
+	// sample comes `answerGap` after the question's last one (`speechEnd`), `overlap` s earlier.
+	*answerSpeech { |speechEnd, overlap = 0| ^speechEnd + answerGap - overlap }
 
 	// How long the answerer's first breath will be, before the sidecar has measured it: sized
 	// (BreathPlanner.lengthInspiration) for the speech of its first group, estimated from

@@ -25,6 +25,9 @@ BreatherRender {
 	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64, <bufferLead = 0.25;
 	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60, <style;
 	var <seed, <breathSounds, <>onGroup, <>onPhase, <>releaseSidecarEarly = false;
+	// Which of a character's texts this is (the budget's variation is keyed by it): 0 for a
+	// take of one text, the turn's number among the character's for BreatherDialogue.
+	var <>serial = 0;
 	var <groups, <timeline, <failedToWrite = false, textId;
 
 	*new { |text, dir, params, sidecarPort|
@@ -35,6 +38,23 @@ BreatherRender {
 	}
 
 	style_ { |name| style = BreatherProtocol.checkStyle(name) }
+
+	// BreathParams from a preset name and settings "name=value;name=value" (as `breather
+	// render --set` passes them); throws an Error that says what is wrong.
+	*paramsFrom { |preset, settings = ""|
+		var pairs = [];
+		settings.split($;).reject(_.isEmpty).do { |item|
+			var parts = item.split($=), value;
+			if(parts.size != 2) { Error("--set takes name=value, not %".format(item.quote)).throw };
+			value = parts[1].stripWhiteSpace;
+			if(value.isEmpty or: { "^[-+]?([0-9]+[.]?[0-9]*|[.][0-9]+)([eE][-+]?[0-9]+)?$".matchRegexp(value).not }) {
+				Error("--set %: % is not a number".format(parts[0], value.quote)).throw
+			};
+			pairs = pairs ++ [parts[0].stripWhiteSpace.asSymbol, value.asFloat];
+		};
+		BreathParams.checkStrictly(*pairs);
+		^BreathParams.preset(preset, *pairs)
+	}
 
 	// The variation's seed (an Integer): the same seed, the same take.
 	seed_ { |value| seed = BreathVariation.checkSeed(value) }
@@ -82,19 +102,22 @@ BreatherRender {
 		var why, released = false;
 		why = this.prWrite("text.txt", text);
 		if(why.notNil) { ^why };
-		why = this.prFetchGroups;
+		why = this.fetchGroups;
 		if(why.isNil) {
-			this.prPlan;
+			this.plan(lead);
 			// Let go of the sidecar (and stop watching it) before NRT, if asked: the files of
 			// the groups stay in the cache, which only the sidecar evicts.
 			if(releaseSidecarEarly) { sidecar.release; released = true };
 			onPhase.value("rendering the sound (NRT)");
 			why = this.prRender;
 		};
-		textId !? { sidecar.forget(textId) };
+		this.forget;
 		if(released.not) { sidecar.release };
 		^why
 	}
+
+	// Let the sidecar forget the text (after NRT has read its files).
+	forget { textId !? { sidecar.forget(textId) }; textId = nil }
 
 	stemsPath { ^dir +/+ "stems.wav" }
 
@@ -108,7 +131,9 @@ BreatherRender {
 
 	*quantize { |seconds| ^(seconds * sampleRate / blockSize).round * blockSize / sampleRate }
 
-	prFetchGroups {
+	// Call from a Routine: every group of the text, from the sidecar (retained until
+	// `forget` and `sidecar.release`). Returns nil, or what went wrong.
+	fetchGroups {
 		var cond = CondVar.new, answered = false, failed, offset = 0;
 		var low = this.lowLevel;
 		textId = "render-%-%".format(thisProcess.pid, UniqueID.next);
@@ -123,7 +148,7 @@ BreatherRender {
 		groups = List.new;
 		while { offset < text.size and: { failed.isNil } } {
 			var reply;
-			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, 0),
+			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, serial),
 				{ |msg| reply = msg; cond.signalAll },
 				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
 			cond.waitFor(31, { reply.notNil or: { failed.notNil } });
@@ -136,14 +161,16 @@ BreatherRender {
 		^failed
 	}
 
-	// The real-time player's timeline from its first inspiration, each event on a block.
-	prPlan {
-		var low = this.lowLevel, t = lead, debt = 0;
+	// The real-time player's timeline from its first inspiration at `start`, each event on a
+	// block; the breaths are counted from `index` (the variation's key) and begin with the air
+	// `debt` of the breath before. Returns (next: when the next breath may begin, index:, debt:).
+	plan { |start, index = 0, debt = 0|
+		var low = this.lowLevel, t = start;
 		timeline = List.new;
 		groups.do { |g, i|
 			var plan, step;
 			if(g[\status] != "empty") {
-				plan = BreathPlanner.groupPlan(g, low, i, debt);
+				plan = BreathPlanner.groupPlan(g, low, index + i, debt);
 				debt = BreathPlanner.debtAfter(plan);
 				step = BreathPlanner.step(plan, t);
 				timeline.add((group: g, plan: plan, index: i,
@@ -152,18 +179,21 @@ BreatherRender {
 				t = step[\end] + BreathPlanner.pauseAfter(g, low);
 			};
 		};
+		^(next: t, index: index + groups.size, debt: debt)
 	}
 
+	// The length of the first inspiration that `plan` with `index` and `debt` would give (0
+	// when nothing is spoken).
+	firstInspiration { |index = 0, debt = 0|
+		var i = groups.detectIndex { |g| g[\status] != "empty" };
+		^if(i.isNil) { 0 } { BreathPlanner.groupPlan(groups[i], this.lowLevel, index + i, debt)[\lengthInspiration] }
+	}
+
+	// When the speech of the last group ends (nil when nothing is spoken).
+	speechEnd { ^timeline.notEmpty.if { timeline.last[\end] } }
+
 	prRender {
-		var nrt = Server(("breatherNRT" ++ UniqueID.next).asSymbol, NetAddr("127.0.0.1", 0)), why;
-		nrt.options.numOutputBusChannels = if(stems) { 4 } { 2 };
-		nrt.options.numInputBusChannels = 0;
-		nrt.options.sampleRate = sampleRate;
-		nrt.options.blockSize = blockSize;
-		nrt.options.numBuffers = (timeline.size + 16).nextPowerOfTwo.max(1024);
-		nrt.options.memSize = 65536;
-		nrt.options.verbosity = -1;
-		nrt.newAllocators;  // after the options: the buses above the outputs
+		var nrt = this.class.nrtServer(if(stems) { 4 } { 2 }, timeline.size), why;
 		why = try { this.prRecord(nrt) } { |error|
 			failedToWrite = true;
 			"the render failed (is the disk full?): %".format(error.errorString.replace("ERROR: ", ""))
@@ -172,19 +202,65 @@ BreatherRender {
 		^why
 	}
 
-	prRecord { |nrt|
-		var score = Score.new, low = this.lowLevel, cond = CondVar.new, done = false, length;
-		var rig, ids, framesBuf, framesSynth, stemSynths;
+	// A Server that never boots, for a Score of `channels` outputs and `groups` speech buffers
+	// (their numbers stay taken after b_free) besides the breath takes.
+	*nrtServer { |channels, groups|
+		var nrt = Server(("breatherNRT" ++ UniqueID.next).asSymbol, NetAddr("127.0.0.1", 0));
+		nrt.options.numOutputBusChannels = channels;
+		nrt.options.numInputBusChannels = 0;
+		nrt.options.sampleRate = sampleRate;
+		nrt.options.blockSize = blockSize;
+		nrt.options.numBuffers = (groups + 16).nextPowerOfTwo.max(1024);
+		nrt.options.memSize = 65536;
+		nrt.options.verbosity = -1;
+		nrt.newAllocators;  // after the options: the buses above the outputs
+		^nrt
+	}
+
+	// A file of a group the sidecar no longer has: nil, or a message naming it.
+	missingFile {
 		var missing = timeline.detect { |e| e[\plan][\measured] and: { File.exists(e[\group][\path]).not } };
-		if(missing.notNil) {
-			^"the sidecar's file % for group % is gone (is its cache too small?)".format(missing[\group][\path], missing[\index])
-		};
-		length = (timeline.notEmpty.if { timeline.last[\end] } { lead }) + tail;
-		rig = BreatherRig(nrt).frameRate_(frameRate);
-		rig.allocate(breathSounds);
-		ids = rig.ids;
-		BreatherSynthDefs.all.do { |def| score.add([0.0, [\d_recv, def.asBytes]]) };
+		^missing !? { "the sidecar's file % for group % is gone (is its cache too small?)".format(missing[\group][\path], missing[\index]) }
+	}
+
+	// The SynthDefs, at the start of a Score.
+	*addSynthDefs { |score| BreatherSynthDefs.all.do { |def| score.add([0.0, [\d_recv, def.asBytes]]) } }
+
+	// A character on `rig` (allocated on `nrt`) into `score`, `length` s long: its breath
+	// takes, its nodes and the synth that writes its frames at `frameRate` into a buffer.
+	// Returns the frames buffer, to write at the end with `framesMessage`.
+	*addCharacter { |score, rig, low, nrt, length, frameRate, extra|
+		var framesBuf = Buffer(nrt, (length * frameRate).ceil.asInteger + 1, BreatherMirror.valueNames.size);
+		var framesSynth = Synth.basicNew(\breatherFrames, nrt);
 		score.add([0.0] ++ rig.sampleMessages);
+		score.add([0.0, framesBuf.allocMsg] ++ rig.nodeMessages(low, RootNode(nrt)) ++ [
+			framesSynth.newMsg(rig.group, [\in, rig.controlBus.index, \buf, framesBuf.bufnum, \rate, frameRate], \addToTail)]
+			++ (extra ? []));
+		^framesBuf
+	}
+
+	// The last message of a Score `length` s long: write the frames of `framesBuf` to `path`.
+	*framesMessage { |framesBuf, path, length| ^[length - (1 / sampleRate), framesBuf.writeMsg(path, "wav", "float")] }
+
+	// Record `score` (`length` s, on `nrt`'s options) into `path` through scsynth NRT, from
+	// a Routine; then check that each of `expected` (path -> frames at least) is whole.
+	// Returns nil, or a message (a full disk).
+	*recordScore { |score, nrt, dir, path, length, sampleFormat, expected|
+		var cond = CondVar.new, done = false, short;
+		score.add([length, [\c_set, 0, 0]]);
+		score.sort;
+		score.recordNRT(dir +/+ "score.osc", path, nil, sampleRate, "WAV", sampleFormat, nrt.options, "", length,
+			{ done = true; cond.signalAll });
+		cond.waitFor(3600, { done });
+		File.delete(dir +/+ "score.osc");
+		// NRT says nothing when the disk fills: a file cut short shows it.
+		short = expected.detect { |pair| this.frames(pair.key) < pair.value };
+		^short !? { "the NRT render could not write % whole (is the disk full?)".format(short.key) }
+	}
+
+	// Add this text's groups to `score`, played through `ids` (a rig's), their speech read
+	// into buffers of `nrt` shortly before each group and freed after it, within `length`.
+	addGroups { |score, low, ids, nrt, length|
 		// Each group's speech is read shortly before its inspiration and freed once its player
 		// has played the file to its end, so that scsynth holds a few groups' sounds at a
 		// time however long the take (each its own bufnum, as before: the same take, byte for byte).
@@ -196,33 +272,34 @@ BreatherRender {
 					.min(length - (2 / sampleRate)), [\b_free, e[\buf].bufnum]]);  // not freeMsg: its bufnum stays taken
 			};
 		};
-		framesBuf = Buffer(nrt, (length * frameRate).ceil.asInteger + 1, BreatherMirror.valueNames.size);
-		framesSynth = Synth.basicNew(\breatherFrames, nrt);
+		timeline.do { |e| this.prAddGroup(score, e, low, ids, nrt) };
+	}
+
+	prRecord { |nrt|
+		var score = Score.new, low = this.lowLevel, length, rig, framesBuf, stemSynths, sound, why;
+		why = this.missingFile;
+		if(why.notNil) { ^why };
+		length = (this.speechEnd ? lead) + tail;
+		rig = BreatherRig(nrt).frameRate_(frameRate);
+		rig.allocate(breathSounds);
+		this.class.addSynthDefs(score);
 		// With stems, the lung goes to output 2 and the speech to 3.
 		stemSynths = if(stems) { [[rig.controlBus.index, 2], [rig.speechBus.index, 3]].collect { |io|
 			Synth.basicNew(\breatherStem, nrt).newMsg(rig.group, [\in, io[0], \out, io[1]], \addToTail) } } { [] };
-		score.add([0.0, framesBuf.allocMsg] ++ rig.nodeMessages(low, RootNode(nrt)) ++ [
-			framesSynth.newMsg(rig.group, [\in, rig.controlBus.index, \buf, framesBuf.bufnum, \rate, frameRate], \addToTail)]
-			++ stemSynths);
-		timeline.do { |e| this.prAddGroup(score, e, low, ids, nrt) };
-		score.add([length - (1 / sampleRate), framesBuf.writeMsg(this.framesPath, "wav", "float")]);
-		score.add([length, [\c_set, 0, 0]]);
-		score.sort;
-		score.recordNRT(dir +/+ "score.osc", if(stems) { this.stemsPath } { this.takePath }, nil, sampleRate, "WAV",
-			if(stems) { "float" } { "int16" }, nrt.options, "", length, { done = true; cond.signalAll });
-		cond.waitFor(3600, { done });
-		File.delete(dir +/+ "score.osc");
-		// NRT says nothing when the disk fills: a file cut short shows it.
-		[this.framesPath -> framesBuf.numFrames,
-			(if(stems) { this.stemsPath } { this.takePath }) -> (length * sampleRate - blockSize)].do { |expected|
-			if(this.prFrames(expected.key) < expected.value) {
-				failedToWrite = true;
-				^"the NRT render could not write % whole (is the disk full?)".format(expected.key)
-			}
-		};
-		^this.prWrite("timeline.tsv", this.prTimelineText)
-			?? { this.prWrite("info.tsv", "frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate)) }
+		framesBuf = this.class.addCharacter(score, rig, low, nrt, length, frameRate, stemSynths);
+		this.addGroups(score, low, rig.ids, nrt, length);
+		score.add(this.class.framesMessage(framesBuf, this.framesPath, length));
+		sound = if(stems) { this.stemsPath } { this.takePath };
+		why = this.class.recordScore(score, nrt, dir, sound, length, if(stems) { "float" } { "int16" },
+			[this.framesPath -> framesBuf.numFrames, sound -> (length * sampleRate - blockSize)]);
+		if(why.notNil) { failedToWrite = true; ^why };
+		^this.prWrite("timeline.tsv", this.timelineText)
+			?? { this.prWrite("info.tsv", this.class.infoText(frameRate)) }
 	}
+
+	*infoText { |frameRate| ^"frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate) }
+
+	*timelineHeader { ^"index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n" }
 
 	prAddGroup { |score, e, low, ids, nrt|
 		var plan = e[\plan].copy, g = e[\group];
@@ -235,16 +312,23 @@ BreatherRender {
 		score.add([e[\end]] ++ BreathPlanner.idleMessages(ids));
 	}
 
-	prTimelineText {
-		^"index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n"
+	// timeline.tsv: its header and a row for each group, the byte offsets moved by `shift`.
+	timelineText { |header = true, shift = 0|
+		^(if(header) { this.class.timelineHeader } { "" })
 		++ timeline.collect { |e|
-			[e[\index], e[\group][\start], e[\group][\end], e[\inspiration], e[\expiration], e[\expiration],
+			[e[\index], e[\group][\start] + shift, e[\group][\end] + shift, e[\inspiration], e[\expiration], e[\expiration],
 				e[\end], e[\plan][\volumeLung], e[\group][\status]].collect { |x| if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n"
 		}.join
 	}
 
 	// Write a file of the work folder; nil, or what went wrong (a full disk makes File fail).
 	prWrite { |fileName, string|
+		var why = this.class.write(dir, fileName, string);
+		if(why.notNil) { failedToWrite = true };
+		^why
+	}
+
+	*write { |dir, fileName, string|
 		var path = dir +/+ fileName, file;
 		^try {
 			File.mkdir(dir);
@@ -254,14 +338,13 @@ BreatherRender {
 			file.close;
 			nil
 		} { |error|
-			failedToWrite = true;
 			file !? { try { file.close } };
 			"cannot write % (is the disk full?): %".format(path, error.errorString.replace("ERROR: ", ""))
 		}
 	}
 
 	// How many frames a sound file holds: 0 when it is missing or cannot be read.
-	prFrames { |path|
+	*frames { |path|
 		var sf = SoundFile.openRead(path), frames;
 		if(sf.isNil) { ^0 };
 		frames = sf.numFrames;

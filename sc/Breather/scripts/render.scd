@@ -13,17 +13,8 @@ Routine {
 	var jobs = File.readAllString("BREATHER_JOBS".getenv).split($\n).reject(_.isEmpty).collect { |line| line.split($\t) };
 	var preset = ("BREATHER_PRESET".getenv ? "neutral"), settings = ("BREATHER_SET".getenv ? "");
 	var port = "BREATHER_SIDECAR_PORT".getenv !? (_.asInteger);
-	var pairs = [], params, count = 0, sounds, seed;
-	settings.split($;).reject(_.isEmpty).do { |item|
-		var parts = item.split($=), value;
-		if(parts.size != 2) { fail.("--set takes name=value, not %".format(item.quote)) };
-		value = parts[1].stripWhiteSpace;
-		if(value.isEmpty or: { "^[-+]?([0-9]+[.]?[0-9]*|[.][0-9]+)([eE][-+]?[0-9]+)?$".matchRegexp(value).not }) {
-			fail.("--set %: % is not a number".format(parts[0], value.quote))
-		};
-		pairs = pairs ++ [parts[0].stripWhiteSpace.asSymbol, value.asFloat];
-	};
-	try { BreathParams.checkStrictly(*pairs); params = BreathParams.preset(preset, *pairs) } { |error| fail.(error.errorString.replace("ERROR: ", "")) };
+	var params, count = 0, sounds, seed;
+	try { params = BreatherRender.paramsFrom(preset, settings) } { |error| fail.(error.errorString.replace("ERROR: ", "")) };
 	try {
 		sounds = "BREATHER_BREATH_SOUNDS".getenv !? { |path| if(path.notEmpty) { BreathSounds(path) } };
 		seed = BreathVariation.checkSeed(("BREATHER_SEED".getenv ? BreathVariation.defaultSeed.asString).asInteger);
