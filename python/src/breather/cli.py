@@ -448,8 +448,11 @@ def _run_dialogue(args: argparse.Namespace) -> str:
             raise UsageError(f"two scripts would make takes of one name: {take}")
         try:
             scripts[take] = dialogue.parse_script(_read_text(name), name, defaults)
+            dialogue.check_voices(scripts[take], name)
         except dialogue.ScriptError as error:
             raise UsageError(str(error)) from None
+        except tts.TTSError as error:
+            raise UsageError(str(error), status=1) from None
     sounds = _breath_sounds(args.breath_sounds)
     files: list[Path] = []
     for take, script in scripts.items():

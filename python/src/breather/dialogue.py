@@ -26,8 +26,8 @@ The turns are timed as ``Breather.converse`` times them live (BreatherConversati
 in sclang): each answer's speech begins ``answerGap`` after the end of the turn before, its
 in-breath in the gap. BreatherDialogue renders every character on its own pair of channels;
 this module then writes, for a script ``NAME.txt``: ``NAME.wav`` (the mix, 16-bit, the stems'
-sum), and for each character C ``NAME-C.wav`` (its stem, float: its speech and breaths
-alone), ``NAME-C-frames.csv``, ``NAME-C-breaths.json`` (each group with its ``turn``),
+sum), and for each character C ``NAME-C.wav`` (its stem: its speech and breaths
+alone, 24-bit), ``NAME-C-frames.csv``, ``NAME-C-breaths.json`` (each group with its ``turn``),
 ``NAME-C-stats.json`` and ``NAME-C.png``, as a take of one text has them; and
 ``NAME-dialogue.json``, the report: the cast, and each turn's character, text, line of the
 script, groups and times.
@@ -56,6 +56,9 @@ NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")
 # The keys of a cast line that are not BreathParams parameters.
 CAST_KEYS = ("preset", "style", "seed", "voice")
 REPORT_SUFFIX = "-dialogue.json"
+# The stems' samples: 24-bit, as film and game pipelines take stems, and not float, whose WAV
+# files carry a time stamp (libsndfile's PEAK chunk): the same script, the same bytes.
+STEM_SUBTYPE = "PCM_24"
 
 
 class ScriptError(ValueError):
@@ -166,6 +169,23 @@ def _character(name: str, defaults: Character, number: int, pairs: dict[str, str
     return Character(name, preset, style, seed, voice, settings)
 
 
+def check_voices(script: Script, source: str, engine: str = tts.DEFAULT_ENGINE) -> None:
+    """ScriptError for a cast voice the TTS engine does not have (the sidecar would say the
+    turn without it, with estimated times and no sound); TTSError when the engine fails."""
+    cast = [c for c in script.cast.values() if c.voice]
+    if not cast:
+        return
+    worker = tts.TTSWorker(engine)
+    try:
+        for character in cast:
+            try:
+                tts.resolve_voice(character.voice, worker.voices)
+            except tts.TTSRequestError as error:
+                raise ScriptError(f"{source}: {character.name}: {error}") from None
+    finally:
+        worker.close()
+
+
 def render(script: Script, name: str, out: Path, breath_sounds: Path | None = None, plot: bool = True,
            progress: Progress | None = None) -> list[Path]:
     """Render `script` as one take into `out` (the module's words); returns the files'
@@ -242,12 +262,12 @@ def _finish(work: Path, script: Script, name: str, plot: bool) -> list[Path]:
 
 def _split_stems(source: Path, mix: Path, stems: list[Path]) -> None:
     """From BreatherDialogue's stems.wav (two float channels a character), each character's
-    stem (float stereo) and the mix (their sum, 16-bit and clipped), a block at a time."""
+    stem (24-bit stereo) and the mix (their sum, 16-bit and clipped), a block at a time."""
     with soundfile.SoundFile(str(source)) as sound:
         if sound.channels != 2 * len(stems):
             raise report.ReportError(f"{source} has {sound.channels} channels, not {2 * len(stems)}")
         rate = sound.samplerate
-        outs = [soundfile.SoundFile(str(p), "w", samplerate=rate, channels=2, subtype="FLOAT", format="WAV")
+        outs = [soundfile.SoundFile(str(p), "w", samplerate=rate, channels=2, subtype=STEM_SUBTYPE, format="WAV")
                 for p in stems]
         try:
             with soundfile.SoundFile(str(mix), "w", samplerate=rate, channels=2, subtype="PCM_16",
