@@ -184,6 +184,47 @@ TestBreatherLive : BreatherTest {
 		b.free;
 	}
 
+	// Until `test` holds, for at most `limit` s, looking every 10 ms: for what the character
+	// does not announce (its ledger having the coming group).
+	pollFor { |limit, test|
+		var until = thisThread.seconds + limit;
+		while { test.value.not and: { thisThread.seconds < until } } { 0.01.wait };
+		^test.value
+	}
+
+	test_skipWhileBreathingInSkipsTheComingGroup {
+		var b = this.character(\inhaler), skipped, groups = List.new, skips = List.new, watcher, alone = "Only this.";
+		if(b.isNil) { ^this };
+		watcher = { |who, what, g| case { what == \group } { groups.add(g) } { what == \skipped } { skips.add(g) } };
+		b.addDependant(watcher);
+		b.say(long);
+		this.assert(this.pollFor(20, { b.state == \inspiration and: { b.ledger.ready } }), "breathing in for a measured group");
+		skipped = b.skip;
+		this.assert(skipped.notNil, "skip while breathing in returns what it skipped");
+		if(skipped.isNil) { b.free; ^this };
+		"skip while breathing in: skipped %".format(skipped[\skipped].quote).postln;
+		this.assertEquals(skipped[\offset], 0, "the group breathed in for, from its start");
+		this.assert(skipped[\skipped].notEmpty and: { long.beginsWith(skipped[\skipped]) }, "its text");
+		this.assertEquals(skips.asArray, [skipped], "dependants hear of it");
+		this.waitFor(b, 60, { b.speaking.not });
+		this.assert(groups.notEmpty and: { groups[0][\start] == skipped[\skipped].size }, "the text goes on from the next group");
+		this.assertEquals(BreatherTestSupport.joinGroups(groups), long.copyToEnd(skipped[\skipped].size),
+			"every other word of the text, once");
+		this.assert(groups.every { |g| g[\skipped] != true }, "no spoken group counts as skipped");
+		// The last group of what there is to say: skipped, the character goes back to rest.
+		groups.clear;
+		b.say(alone);
+		this.assert(this.pollFor(20, { b.state == \inspiration and: { b.ledger.ready } }), "breathing in for the only group");
+		skipped = b.skip;
+		this.assertEquals(skipped !? { skipped[\skipped] }, alone, "the whole of it skipped");
+		this.waitFor(b, 5, { b.speaking.not });
+		this.assertEquals(b.state, \idle, "back to quiet breathing");
+		1.wait;
+		this.assert(groups.isEmpty, "and nothing of it said");
+		b.removeDependant(watcher);
+		b.free;
+	}
+
 	test_quantizedSayBreathesInOnTheGrid {
 		var b = this.character(\onBeat), clock = TempoClock(2.5), rec, data, phase, grid, first, serverTime, stateTime;
 		var markerBus, marker, markerDef, mark;

@@ -285,9 +285,10 @@ Breather {
 	}
 
 	// The rest of the group being spoken fades out (BreathPlanner.interruptFade), and the
-	// next group of the text (or the next text) follows at once. Returns what was skipped,
-	// an Event (textId, offset, skipped), also sent to dependants as \skipped; nil when no
-	// group was being spoken.
+	// next group of the text (or the next text) follows at once; while breathing in for a
+	// group, that group is skipped whole. Returns what was skipped, an Event (textId, offset,
+	// skipped), also sent to dependants as \skipped; nil when no group was being spoken or
+	// breathed for (BreatherStateMachine.skip).
 	skip {
 		var skipped;
 		this.prCheckUsable("skip");

@@ -75,6 +75,14 @@ BreatherLedger {
 		^group
 	}
 
+	// The ready group is skipped before a word of it is said (Breather.skip while breathing
+	// in): its text counts as done, as when spoken, and its speech buffer goes. Returns the group.
+	skipReady {
+		var group = this.spoken;
+		group[\buffer] !? { |buf| this.prFreeBuffer(buf) };
+		^group
+	}
+
 	// The record of a spoken group, kept in `history`: an Event of its text, offsets, what
 	// the sidecar said, and the times (seconds from the character's start) it is given.
 	record { |group, time, duration, volume, inspiration|

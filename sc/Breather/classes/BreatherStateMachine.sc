@@ -144,10 +144,13 @@ BreatherStateMachine {
 	}
 
 	// Breather.skip: the rest of the group being spoken fades (interruptFade) and the next
-	// group follows at once. Returns the record of the skipped part (an Event: textId,
-	// offset, skipped) or nil when nothing is being spoken.
+	// group follows at once; while breathing in (or holding) for a group the sidecar has
+	// measured, that whole group is skipped before a word of it is said. Returns the record
+	// of the skipped part (an Event: textId, offset, skipped) or nil when nothing is being
+	// spoken or breathed for (or the coming group is not measured yet).
 	skip {
 		var now = this.now, group = spokenGroup, cut, entry;
+		if([\inspiration, \hold].includes(state) and: { this.ledger.ready }) { ^this.prSkipComing(now) };
 		if(state != \expiration or: { group.isNil } or: { group[\report].notNil }) { ^nil };
 		if((now - group[\time]) >= group[\plan][\lengthSpeech]) { ^nil };
 		entry = group[\group][\entry];
@@ -158,6 +161,17 @@ BreatherStateMachine {
 		spokenGroup = nil;
 		if(this.ledger.hasText) { this.prInspire(now) } { this.sendAt(now, BreathPlanner.restMessages(this.rig.ids)); this.becomeIdle(now) };
 		^(textId: entry[\id], offset: cut[0], skipped: entry[\string].copyRange(cut[0], group[\group][\reply][\end] - 1))
+	}
+
+	// The group breathed in for is not said: the breath fades (interruptFade), and the next
+	// group's breath begins at once from where the lung is, or the lung goes back to rest.
+	prSkipComing { |now|
+		var group = this.ledger.skipReady, reply = group[\reply], entry = group[\entry];
+		this.sendAt(now, BreathPlanner.fadeMessages(this.rig.ids, BreathPlanner.interruptFade));
+		generation = generation + 1;  // the inspiration's end is not waited for
+		inspiration = nil;
+		if(this.ledger.hasText) { this.prInspire(now) } { this.sendAt(now, BreathPlanner.restMessages(this.rig.ids)); this.becomeIdle(now) };
+		^(textId: entry[\id], offset: reply[\start], skipped: entry[\string].copyRange(reply[\start], reply[\end] - 1))
 	}
 
 	becomeIdle { |time|
