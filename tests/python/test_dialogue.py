@@ -163,6 +163,24 @@ def test_a_dialogue_renders_the_same_twice(script_file, take, tmp_path):
             assert (again / path.name).read_bytes() == path.read_bytes(), path.name
 
 
+def test_each_character_breathes_by_its_own_settings(take, tmp_path):
+    """Another cast line for ada changes ada's breaths and leaves bob's and cy's as they were."""
+    path = tmp_path / "scene.txt"
+    path.write_text(SCRIPT.replace("@ada preset=calm seed=3", "@ada preset=anxious seed=11"))
+    out = tmp_path / "recast"
+    result = breather("render", "--dialogue", str(path), "--out", str(out), "--no-plot")
+    assert result.returncode == 0, result.stderr
+
+    def shapes(folder: Path, name: str) -> list[tuple[float, float]]:
+        breaths = json.loads((folder / f"scene-{name}-breaths.json").read_text())
+        return [(round(b["inspiration_end"] - b["inspiration_start"], 4), round(b["speech_end"] - b["speech_start"], 4))
+                for b in breaths]
+
+    assert shapes(out, "ada") != shapes(take, "ada"), "ada's cast line reaches her breaths"
+    for name in ("bob", "cy"):
+        assert shapes(out, name) == shapes(take, name), f"{name}'s breaths are his own"
+
+
 @pytest.mark.parametrize("case", ["no name", "empty", "unknown preset", "bad name", "says nothing",
                                   "cast but silent", "unknown parameter", "bad voice", "unknown voice",
                                   "with stems"])
