@@ -25,6 +25,32 @@ TestBreatherRender : UnitTest {
 		("rm -rf" + dir.shellQuote).unixCmd(postOutput: false);
 	}
 
+	// A dialogue from sclang: a rig per character on channels of its own, the answer
+	// answerGap after the question (BreatherConversation.answerSpeech), bad turns refused.
+	test_dialogueRendersACharacterOnEachPairOfChannels {
+		var port = BreatherTestSupport.freeUdpPort, dir = Platform.defaultTempDir +/+ "breather-test-dialogue-%".format(port);
+		var cast = Dictionary["ada" -> (params: BreathParams.preset(\calm), seed: 3), "bob" -> (params: nil, seed: 7)];
+		var turns = [["ada", "Are you coming with us?"], ["bob", "In a minute, I think."]];
+		var d = BreatherDialogue(turns, cast, dir, port), why, sf, gap;
+		why = d.run;
+		this.assert(why.isNil, "the dialogue rendered (%)".format(why));
+		if(why.notNil) { BreatherSidecar.forPort(port).free; ^this };
+		this.assertEquals(d.names, ["ada", "bob"], "the characters in the order they speak");
+		sf = SoundFile.openRead(d.stemsPath);
+		this.assertEquals(sf !? _.numChannels, 4, "two channels a character");
+		sf !? _.close;
+		gap = d.renders[1].timeline.first[\expiration] - d.renders[0].speechEnd;
+		this.assert((gap - BreatherConversation.answerGap).abs <= (BreatherRender.blockSize / BreatherRender.sampleRate),
+			"bob speaks answerGap after ada stops, to a block (% s)".format(gap));
+		this.assert(d.renders[1].timeline.first[\inspiration] < d.renders[1].timeline.first[\expiration], "after a breath");
+		d.names.do { |name| this.assert(File.exists(d.framesPath(name)), "% has its frames".format(name)) };
+		this.assertException({ BreatherDialogue([], cast, dir) }, Error, "a dialogue has turns");
+		this.assertException({ BreatherDialogue([["cy", "Hello."]], cast, dir) }, Error, "every speaker is cast");
+		this.assertException({ BreatherDialogue([["ada", "  "]], cast, dir) }, Error, "every turn says something");
+		BreatherSidecar.forPort(port).free;
+		("rm -rf" + dir.shellQuote).unixCmd(postOutput: false);
+	}
+
 	// The sync measured in the rendered signals, not taken from the timeline: for every
 	// group, the first voiced sample of the speech and the start of the lung's fall.
 	test_speechStartsWhereTheLungStartsToFallInTheRenderedSignals {
