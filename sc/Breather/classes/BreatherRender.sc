@@ -202,15 +202,16 @@ BreatherRender {
 		^why
 	}
 
-	// A Server that never boots, for a Score of `channels` outputs and `groups` speech buffers
-	// (their numbers stay taken after b_free) besides the breath takes.
-	*nrtServer { |channels, groups|
+	// A Server that never boots, for a Score of `channels` outputs that reads `buffers`
+	// buffers (the groups' speech, whose numbers stay taken after b_free) beyond a margin of
+	// 16 (a character's breath takes, in the default set).
+	*nrtServer { |channels, buffers|
 		var nrt = Server(("breatherNRT" ++ UniqueID.next).asSymbol, NetAddr("127.0.0.1", 0));
 		nrt.options.numOutputBusChannels = channels;
 		nrt.options.numInputBusChannels = 0;
 		nrt.options.sampleRate = sampleRate;
 		nrt.options.blockSize = blockSize;
-		nrt.options.numBuffers = (groups + 16).nextPowerOfTwo.max(1024);
+		nrt.options.numBuffers = (buffers + 16).nextPowerOfTwo.max(1024);
 		nrt.options.memSize = 65536;
 		nrt.options.verbosity = -1;
 		nrt.newAllocators;  // after the options: the buses above the outputs
