@@ -34,7 +34,7 @@ ada: Are you coming? The train leaves at nine: we cannot wait.
 bob: In a minute. I cannot find my hat, and it is raining again.
 ada: It is on your head.
 
-cy: You two are hopeless.
+cy: You two are hopeless; the café is shut.
 cy: Come on, both of you.
 """
 # A turn of the script, read here on its own terms: NAME: text.
