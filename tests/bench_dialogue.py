@@ -23,6 +23,7 @@ import soundfile
 from benchtext import long_text, run_measured
 
 BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
+# Presets to tell the characters apart: some of BreathParams' (its help lists them all).
 PRESETS = ("calm", "elderly", "anxious", "loud", "neutral", "asthmatic")
 
 
