@@ -1,6 +1,6 @@
 """The ``breather`` command line: syllables, breath groups, voices, TTS measurement, the OSC
 service, takes (offline renders, batches of them, and the real-time demo), and the tools that read a mirror
-(``view``, ``record``, ``keys``).
+(``view``, ``record``, ``keys``, and ``oscquery``, which serves a character's address space).
 
 Each sub-command prints its result on stdout. Bad input (a missing or unreadable file,
 text that is not UTF-8, a budget that is not a positive number...) gets one line on
@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from breather import __version__, batch, cache, groups, progress, report, speech, stats, syllables, takes, tts
+from breather import __version__, batch, cache, dialogue, groups, progress, report, speech, stats, syllables, takes, tts
 from breather import keys as keyframes
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
@@ -70,6 +70,7 @@ def _checked(convert: Callable[[str], float], accept: Callable[[float], bool], w
 _positive_number = _checked(float, lambda x: 0 < x < float("inf"), "a positive number")
 _limit = _checked(float, lambda x: 0 <= x < float("inf"), "zero or a positive number")
 _port = _checked(int, lambda x: 0 <= x < 65536, "a port number (0..65535)")
+_fixed_port = _checked(int, lambda x: 0 < x < 65536, "a port number (1..65535)")
 _count = _checked(int, lambda x: 1 <= x <= 64, "between 1 and 64")
 _lookahead = _checked(int, lambda x: 0 <= x <= 64, "between 0 and 64")
 _seed = _checked(int, lambda x: 0 <= x <= MAX_SEED, f"a whole number 0..{MAX_SEED}")
@@ -160,10 +161,14 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("files", nargs="+", metavar="FILE", help="texts (UTF-8), rendered in one session")
     render.add_argument("--out", required=True, metavar="DIR", help="output folder")
     render.add_argument("--preset", default="neutral", metavar="NAME",
-                        help="neutral, calm, anxious, elderly, asthmatic or loud (default neutral)")
+                        help="a preset of BreathParams (its help lists them), e.g. calm (default neutral)")
     render.add_argument("--set", action="append", default=[], type=_setting, metavar="name=value",
                         help="a BreathParams value, e.g. capacityLung=80 (repeatable)")
     render.add_argument("--stems", action="store_true", help="also keep NAME-stems.wav (sound, controls, speech)")
+    render.add_argument("--dialogue", action="store_true",
+                        help="each FILE is a dialogue script (NAME: line, @NAME preset=... for the cast): one take, "
+                             "NAME.wav the mix and NAME-C.wav a stem per character C; the options above are the "
+                             "cast's defaults (see README)")
     _seed_option(render)
     render.add_argument("--breath-sounds", default=None, metavar="DIR",
                         help="a folder of in-breath recordings, nose*.wav and mouth*.wav (default: sounds/breaths)")
@@ -215,6 +220,20 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--out", required=True, metavar="FILE", help="the take to write (.jsonl), - for stdout")
     record.add_argument("--seconds", type=_positive_number, default=None, metavar="N",
                         help="stop after N seconds (default: run until interrupted)")
+
+    query = commands.add_parser(
+        "oscquery", help="serve a character's address space over OSCQuery (sclang's b.publish starts it)",
+        description="Serve the OSCQuery tree of one mirror client, described by sclang (BreatherOSCQuery), on "
+                    "HTTP port PORT, receive that client's frames on UDP port PORT (their latest values are each "
+                    "method's VALUE; a WebSocket on PORT streams them: LISTEN), and advertise the service as "
+                    "_oscjson._tcp with zeroconf. Runs until Ctrl-C, SIGTERM or the end of --parent-pid.")
+    query.add_argument("--description", required=True, metavar="FILE", help="the client's description (JSON)")
+    query.add_argument("--port", type=_fixed_port, required=True, metavar="PORT",
+                       help="TCP port of the HTTP server and UDP port of the mirror client (1..65535)")
+    query.add_argument("--host", default="127.0.0.1", help="address to bind and advertise (default 127.0.0.1)")
+    query.add_argument("--parent-pid", type=int, default=None, metavar="PID",
+                       help="stop when this process (sclang) is gone")
+    query.add_argument("--no-zeroconf", action="store_true", help="serve without advertising the service")
 
     keys = commands.add_parser(
         "keys", help="keyframes at an animation frame rate, from a recording or a frames CSV",
@@ -412,6 +431,8 @@ def _run_serve(args: argparse.Namespace) -> str:
 
 
 def _run_render(args: argparse.Namespace) -> str:
+    if args.dialogue:
+        return _run_dialogue(args)
     texts = []
     for name in args.files:  # every file is read and checked before anything is rendered
         text = _read_text(name)
@@ -427,6 +448,36 @@ def _run_render(args: argparse.Namespace) -> str:
         raise UsageError(str(error), error.status) from None
     finally:
         bar.close()
+    return _files_and_stats(files)
+
+
+def _run_dialogue(args: argparse.Namespace) -> str:
+    """``render --dialogue``: every script is read and checked, then each rendered in a session of its own."""
+    if args.stems:
+        raise UsageError("--dialogue writes a stem per character; --stems is for takes of one text")
+    defaults = dialogue.Character("", args.preset, args.style, args.seed, settings=list(args.set))
+    scripts = {}
+    for name in args.files:
+        take = os.path.splitext(os.path.basename(name))[0] or "take"
+        if take in scripts:
+            raise UsageError(f"two scripts would make takes of one name: {take}")
+        try:
+            scripts[take] = dialogue.parse_script(_read_text(name), name, defaults)
+            dialogue.check_voices(scripts[take], name)
+        except dialogue.ScriptError as error:
+            raise UsageError(str(error)) from None
+        except tts.TTSError as error:
+            raise UsageError(str(error), status=1) from None
+    sounds = _breath_sounds(args.breath_sounds)
+    files: list[Path] = []
+    for take, script in scripts.items():
+        bar = progress.Progress.for_terminal(args.quiet)
+        try:
+            files += dialogue.render(script, take, Path(args.out), sounds, plot=not args.no_plot, progress=bar)
+        except takes.TakeError as error:
+            raise UsageError(str(error), error.status) from None
+        finally:
+            bar.close()
     return _files_and_stats(files)
 
 
@@ -530,6 +581,31 @@ def _run_record(args: argparse.Namespace) -> str:
     return ""
 
 
+def _run_oscquery(args: argparse.Namespace) -> str:
+    from breather import oscquery  # zeroconf and websockets are imported only here
+    from breather.oscquery_tree import Description, DescriptionError
+
+    close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
+    try:
+        description = Description.from_json(Path(args.description).read_text(encoding="utf-8"))
+    except OSError as error:
+        raise UsageError(f"cannot read the description {args.description}: {error.strerror or error}") from None
+    except (UnicodeDecodeError, DescriptionError) as error:
+        raise UsageError(f"bad description {args.description}: {error}") from None
+
+    def started(running: oscquery.OSCQueryServer) -> None:
+        advertised = f", advertised as {running.service_name!r}" if running.service_name else ""
+        print(f"breather: OSCQuery of {description.name} ({description.format}) at {running.url}, mirror on UDP "
+              f"{running.host}:{running.port}{advertised}", flush=True)
+
+    try:
+        oscquery.serve_oscquery(description, args.host, args.port, not args.no_zeroconf, args.parent_pid, started)
+    except OSError as error:
+        raise UsageError(f"cannot serve OSCQuery on {args.host}:{args.port} (TCP and UDP): "
+                         f"{error.strerror or error}") from None
+    return ""
+
+
 def _run_keys(args: argparse.Namespace) -> str:
     try:
         tracks = keyframes.read_take(Path(args.take), args.clock)
@@ -570,7 +646,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     commands = {"syllables": _run_syllables, "parse": _run_parse, "voices": _run_voices, "measure": _run_measure,
                 "serve": _run_serve, "render": _run_render, "batch": _run_batch, "report": _run_report,
-                "demo": _run_demo, "view": _run_view, "record": _run_record, "keys": _run_keys}
+                "demo": _run_demo, "view": _run_view, "record": _run_record, "oscquery": _run_oscquery,
+                "keys": _run_keys}
     try:
         args = parser.parse_args(argv)
         output = commands[args.command](args)

@@ -36,10 +36,15 @@ from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 # none. espeak-ng's sound of an utterance depends, by a few samples, on what the same process
 # said before it; with renders ahead on several TTS workers which worker says what depends on
 # timing, and a render with a cold cache would no longer be the same, byte for byte, as another.
-# Asked one after another, the groups go to the sidecar's two TTS workers (its default; more
-# would change each one's history too) in a fixed order. TTS is not what an offline render
-# waits for: 2 s of espeak-ng for 20 minutes of speech.
+# Asked one after another, the groups go to one TTS worker, in a fixed order: a second would
+# only sit idle (about 38 MiB of the render's peak). TTS is not what an offline render waits
+# for: 2 s of espeak-ng for 20 minutes of speech.
 PREFETCH_GROUPS = 0
+RENDER_TTS_WORKERS = 1
+
+# Qt's WebEngine, which sclang loads at start-up, starts two helper processes (about 90 MiB)
+# that a headless take never uses; in a single process it starts none.
+_HEADLESS_WEBENGINE = "--single-process"
 
 
 # The file that marks a folder as Breather's class library.
@@ -116,7 +121,7 @@ def sclang_command(script: Path, work: Path) -> list[str]:
 
 def sclang_env(extra: dict[str, str]) -> dict[str, str]:
     """The environment of a headless sclang (Qt offscreen; no sandbox when root)."""
-    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", **extra}
+    env = {**os.environ, "QT_QPA_PLATFORM": "offscreen", "QTWEBENGINE_CHROMIUM_FLAGS": _HEADLESS_WEBENGINE, **extra}
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         env["QTWEBENGINE_DISABLE_SANDBOX"] = "1"
     return env
@@ -201,6 +206,11 @@ def _move_into_place(out: Path, paths: list[Path]) -> list[Path]:
     return placed
 
 
+def settings_text(settings: list[tuple[str, float]]) -> str:
+    """Parameter settings as the scripts read them (BreatherRender.paramsFrom): "name=value;name=value"."""
+    return ";".join(f"{k}={v!r}" for k, v in settings)
+
+
 def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[tuple[str, float]],
            stems: bool = False, sidecar_port: int | None = None, style: str = DEFAULT_STYLE,
            seed: int = DEFAULT_SEED, breath_sounds: Path | None = None, plot: bool = True,
@@ -236,24 +246,12 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
             jobs.append(f"{folder / 'source.txt'}\t{folder}\n")
         (work / "jobs.tsv").write_text("".join(jobs))
         env = {"BREATHER_JOBS": str(work / "jobs.tsv"), "BREATHER_PRESET": preset,
-               "BREATHER_SET": ";".join(f"{k}={v!r}" for k, v in settings),
+               "BREATHER_SET": settings_text(settings),
                "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0",
                "BREATHER_STYLE": style, "BREATHER_SEED": str(seed),
                "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
-        # While sclang runs: the sidecar starts (the two take about as long), and the
-        # plotting library loads (it takes as long as the plot).
-        with _sidecar(port) as stop_sidecar:
-            def nrt_begins(job: int) -> None:
-                # The last text has all its groups, and the cache keeps their files without
-                # the sidecar: it stops, its memory freed for the NRT render, and the plotting
-                # library loads meanwhile (it takes about as long as the plot).
-                if job == len(texts) - 1:
-                    stop_sidecar()
-                    if plot:
-                        threading.Thread(target=report.load_plotting, daemon=True).start()
-
-            run_sclang("render.scd", env, work, limit=600 + sum(len(t) for _, t in texts) / 20,
-                       progress=progress, sizes=[len(t.encode("utf-8")) for _, t in texts], on_phase=nrt_begins)
+        run_with_sidecar("render.scd", env, work, port, limit=600 + sum(len(t) for _, t in texts) / 20,
+                         sizes=[len(t.encode("utf-8")) for _, t in texts], plot=plot, progress=progress)
         try:
             finished = []
             for i, (name, text) in enumerate(texts):
@@ -267,6 +265,25 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
         return _move_into_place(out, [path for paths in finished for path in paths])
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, limit: float, sizes: list[int],
+                     plot: bool, progress: Progress | None = None) -> str:
+    """Run an offline render's script (``run_sclang``) with a sidecar of its own on `port`, for
+    texts of byte `sizes`; its output."""
+    # While sclang runs: the sidecar starts (the two take about as long), and the
+    # plotting library loads (it takes as long as the plot).
+    with own_sidecar(port) as stop_sidecar:
+        def nrt_begins(job: int) -> None:
+            # The last text has all its groups, and the cache keeps their files without
+            # the sidecar: it stops, its memory freed for the NRT render, and the plotting
+            # library loads meanwhile (it takes about as long as the plot).
+            if job == len(sizes) - 1:
+                stop_sidecar()
+                if plot:
+                    threading.Thread(target=report.load_plotting, daemon=True).start()
+
+        return run_sclang(script, env, work, limit=limit, progress=progress, sizes=sizes, on_phase=nrt_begins)
 
 
 def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) -> list[Path]:
@@ -307,11 +324,12 @@ def default_passage() -> Path:
 
 
 @contextlib.contextmanager
-def _sidecar(port: int) -> Iterator[Callable[[], None]]:
+def own_sidecar(port: int) -> Iterator[Callable[[], None]]:
     """A sidecar of this run's own, stopped by its handle afterwards (or before, by the function
-    it yields), each group request rendering the next PREFETCH_GROUPS at once."""
+    it yields), on RENDER_TTS_WORKERS, each group request rendering the next PREFETCH_GROUPS at once."""
     proc = subprocess.Popen([sys.executable, "-m", "breather", "serve", "--port", str(port),
-                             "--parent-pid", str(os.getpid()), "--prefetch", str(PREFETCH_GROUPS)],
+                             "--parent-pid", str(os.getpid()), "--prefetch", str(PREFETCH_GROUPS),
+                             "--tts-workers", str(RENDER_TTS_WORKERS)],
                             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     def stop() -> None:

@@ -18,7 +18,7 @@ Breather {
 	// The latency when the server has none: SuperCollider's own default.
 	classvar <defaultLatency = 0.2;
 	var <server, <name, <params, <sidecar, <rig, <mirror, <ledger, <life, <machine, <epoch;
-	var <latency, <voice = "", <markers = "", <lang = "", <style, <seed, sounds, midi;
+	var <latency, <voice = "", <markers = "", <lang = "", <style, <seed, sounds, midi, <published;
 	// lead: seconds from a `say` (to an idle character) to its first inspiration, in
 	// logical time; glides: low-level key -> [from, start, end] (glide, morph).
 	var <lead = 0, glides, glideTicking = false;
@@ -297,9 +297,10 @@ Breather {
 	}
 
 	// The rest of the group being spoken fades out (BreathPlanner.interruptFade), and the
-	// next group of the text (or the next text) follows at once. Returns what was skipped,
-	// an Event (textId, offset, skipped), also sent to dependants as \skipped; nil when no
-	// group was being spoken.
+	// next group of the text (or the next text) follows at once; while breathing in for a
+	// group, that group is skipped whole. Returns what was skipped, an Event (textId, offset,
+	// skipped), also sent to dependants as \skipped; nil when no group was being spoken or
+	// breathed for (BreatherStateMachine.skip).
 	skip {
 		var skipped;
 		this.prCheckUsable("skip");
@@ -383,6 +384,22 @@ Breather {
 	}
 
 	removeClient { |netAddr| mirror.removeClient(netAddr) }
+
+	// Publish what a client of `format` (and `mapping`) gets over OSCQuery: the tree at
+	// http://127.0.0.1:port/, advertised as _oscjson._tcp (BreatherOSCQuery). Replaces an
+	// earlier publish; returns the BreatherOSCQuery. A bad port, format or mapping throws.
+	publish { |port, format = \values, mapping|
+		var made;
+		this.prCheckUsable("publish");
+		BreatherOSCQuery.checkPort(port);
+		BreatherFormat(format, mapping, name);  // checked before the old one goes
+		this.unpublish;
+		made = BreatherOSCQuery(this, port, format, mapping);
+		published = made;
+		^made
+	}
+
+	unpublish { published !? { published.free }; published = nil }
 
 	clients { ^mirror.clients.copy }
 
@@ -536,6 +553,7 @@ Breather {
 		sidecar.removeDependant(this);
 		// After every bundle already on its way, so that none of them makes a node again.
 		ledger.free(machine.now + latency + BreatherStateMachine.freeMargin);
+		this.unpublish;
 		mirror.free;
 		midi !? { midi.free };
 		rig.free(machine.delayFor(machine.now));
