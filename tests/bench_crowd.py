@@ -11,6 +11,20 @@ one core over the speaking time; the frames a second this client received; and t
 sidecar's reply times to the characters' group requests (p50, p99) under that load.
 Needs JACK: run inside tests/harness/with-jack.sh.
 Run: tests/harness/with-jack.sh .venv/bin/python tests/bench_crowd.py [COUNT ...] [--server scsynth|supernova|both]
+
+Measured on the machine this was written on (2 cores, JACK's dummy driver, 2026-12-15):
+  scsynth 8: 0 lost, 0 late, 0 held; avgCPU 2.6% (peak 4.9%); scsynth 2%, sclang 2% of a core; p99 14.4 ms
+  scsynth 32: 0 lost, 0 late, 0 held; avgCPU 8.3% (peak 10.5%); scsynth 8%, sclang 7% of a core
+    (34 µs of sclang a bundle forwarded); sidecar p99 14.0 ms
+  scsynth 128: all 128 ran, then sclang printed "scheduler queue is full" once they spoke and did
+    not finish: the language's scheduler, not the forwarding, is what stops 128 now
+  supernova 8: avgCPU 24.6% (peak 36.2%), process 7% of a core; 32: avgCPU 38.7% (peak 83.6%),
+    process 26% of a core; otherwise as scsynth. On 2 cores, shared with sclang and the sidecar,
+    supernova's ParGroup costs more than it gives (its threads wait for each other every block,
+    and a character is a few cheap UGens): use scsynth here; supernova pays on more cores.
+No before/after figure of BreatherReplies (one responder per server instead of one per
+character) was taken: started all at once, 32 characters hung in \\starting (the 17th to the
+26th) with and without it, and the comparison in waves was not run.
 """
 
 from __future__ import annotations
