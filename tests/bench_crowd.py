@@ -16,8 +16,12 @@ Measured on the machine this was written on (2 cores, JACK's dummy driver, 2026-
   scsynth 8: 0 lost, 0 late, 0 held; avgCPU 2.6% (peak 4.9%); scsynth 2%, sclang 2% of a core; p99 14.4 ms
   scsynth 32: 0 lost, 0 late, 0 held; avgCPU 8.3% (peak 10.5%); scsynth 8%, sclang 7% of a core
     (34 µs of sclang a bundle forwarded); sidecar p99 14.0 ms
-  scsynth 128: all 128 ran, then sclang printed "scheduler queue is full" once they spoke and did
-    not finish: the language's scheduler, not the forwarding, is what stops 128 now
+  scsynth 128: does not finish. First all 128 started, then sclang printed "scheduler queue is
+    full" once they spoke. With the waits that filled that queue mended (a sweep for the
+    sidecar's time-outs, one wake per loaded set of breath takes, a polled end here), two runs
+    then stalled at the start instead: from about the 60th character on, 44-46 characters never
+    left \\starting while the others breathed and mirrored; sclang, forwarding their frames on a
+    core it shares, is the likely limit (not proved)
   supernova 8: avgCPU 24.6% (peak 36.2%), process 7% of a core; 32: avgCPU 38.7% (peak 83.6%),
     process 26% of a core; otherwise as scsynth. On 2 cores, shared with sclang and the sidecar,
     supernova's ParGroup costs more than it gives (its threads wait for each other every block,

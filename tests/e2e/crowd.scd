@@ -43,7 +43,7 @@ Routine {
 		1.exit;
 		inf.wait;
 	};
-	crowd.do { |b| b.lead = lead; b.addClient(client); b.addDependant({ cond.signalAll }) };
+	crowd.do { |b| b.lead = lead; b.addClient(client) };
 	"CROWD READY % sclang % server % %".format(texts.size, thisProcess.pid, s.pid, Server.program.basename).postln;
 	2.wait;  // quiet breathing first
 	started = Main.elapsedTime;
@@ -52,7 +52,10 @@ Routine {
 	// The server's CPU (its /status replies, which sclang asks for about every 0.7 s), once a second.
 	sampler = Routine { loop { 1.wait; cpu.add([s.avgCPU, s.peakCPU]) } }.play(SystemClock);
 	(spread + 0.5).wait;
-	cond.waitFor(limit, { crowd.every { |b| b.speaking.not and: { b.state == \idle } } });
+	// Polled, not woken by every character's every change: each wake of a wait with a time-out
+	// leaves an item in sclang's scheduler queue until that time-out, and a crowd fills it.
+	limit = Main.elapsedTime + limit;
+	while { Main.elapsedTime < limit and: { crowd.every { |b| b.speaking.not and: { b.state == \idle } }.not } } { 0.25.wait };
 	sampler.stop;
 	"CROWD DONE % s".format((Main.elapsedTime - started).round(0.01)).postln;
 	crowd.do { |b|

@@ -151,7 +151,9 @@ BreatherRender {
 			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, serial),
 				{ |msg| reply = msg; cond.signalAll },
 				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
-			cond.waitFor(31, { reply.notNil or: { failed.notNil } });
+			// No time-out of its own: the request times out (30 s), and a wait with one would
+			// leave an item in sclang's scheduler queue for 31 s after each group, answered or not.
+			cond.wait { reply.notNil or: { failed.notNil } };
 			if(reply.notNil) {
 				groups.add(reply);
 				offset = reply[\end];

@@ -22,9 +22,13 @@ BreatherSidecar {
 	classvar <startPingTimeout = 0.5;
 	// A sidecar being started is not started again for this long (Python starts in about 1 s).
 	classvar <startGrace = 3;
+	// Requests time out by one sweep of the pending ones this often, not by an item on the
+	// clock each: an item stays in sclang's scheduler queue (1365 items in all) until its
+	// time, answered or not, and a crowd's requests would fill it.
+	classvar <timeoutSweep = 0.05;
 	var <port, <addr, <pid, <startedHere = false, <restarts = 0;
 	var <version, <inbox, <maxTextBytes;
-	var responders, pending, watcher, misses = 0, starting = false, users = 0, fileCounter = 0;
+	var responders, pending, watcher, sweeping = false, misses = 0, starting = false, users = 0, fileCounter = 0;
 	var <>pingInterval = 1, <>missesBeforeRestart = 2;
 	// Seconds from each request to its reply, the latest `keptReplyTimes` for each address:
 	// how quickly the sidecar answers under the load of the moment (a crowd, a benchmark).
@@ -90,14 +94,29 @@ BreatherSidecar {
 		var id, message;
 		while { id = maxId.rand + 1; pending[id].notNil };
 		message = BreatherProtocol.message(path, id, values);
-		pending[id] = (reply: onReply, error: onError, path: path.asSymbol, sent: Main.elapsedTime);
+		pending[id] = (reply: onReply, error: onError, path: path.asSymbol, sent: Main.elapsedTime, timeout: timeout);
 		addr.sendMsg(*message);
-		SystemClock.sched(timeout, {
-			var waiting = pending.removeAt(id);
-			waiting !? { waiting[\error].value(\timeout, "no answer from the sidecar in % s".format(timeout)) };
-			nil
-		});
+		this.prSweep;
 		^id
+	}
+
+	// While requests are pending, every timeoutSweep seconds: those past their time out.
+	prSweep {
+		if(sweeping) { ^this };
+		sweeping = true;
+		SystemClock.sched(timeoutSweep, {
+			var now = Main.elapsedTime;
+			pending.keys.asArray.do { |id|
+				var waiting = pending[id];
+				if(waiting.notNil and: { now - waiting[\sent] >= waiting[\timeout] }) {
+					pending.removeAt(id);
+					// A failing callback must not stop the sweep, which every request relies on.
+					{ waiting[\error].value(\timeout, "no answer from the sidecar in % s".format(waiting[\timeout])) }
+						.try { |error| error.reportError }
+				}
+			};
+			if(pending.isEmpty) { sweeping = false; nil } { timeoutSweep }
+		});
 	}
 
 	cancel { |id| pending.removeAt(id) }
@@ -174,6 +193,7 @@ BreatherSidecar {
 		pending.clear;
 		starting = false;
 		watcher = nil;
+		sweeping = false;
 		if(users > 0) { this.prWatch };
 	}
 

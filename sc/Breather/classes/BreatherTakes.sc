@@ -20,13 +20,16 @@ BreatherTakes {
 	classvar <loadLimit = 10;
 	// Server -> key (BreatherTakes.keyOf) -> the shared set.
 	classvar shared;
-	var <server, <sounds, <key, <noseBufs, <mouthBufs, <users = 0, <failure, loading = false, cond;
+	var <server, <sounds, <key, <noseBufs, <mouthBufs, <users = 0, <failure, loading = false, loaded, loadedAll;
 
 	*initClass { shared = IdentityDictionary.new }
 
 	*new { |server, sounds, key| ^super.newCopyArgs(server, sounds ? BreathSounds.default, key).init }
 
-	init { cond = CondVar.new }
+	// Two conditions: the loader's own, signalled by every buffer, and the one the other users
+	// wait on, signalled once. One for both would wake every waiting character for every buffer,
+	// and each wake of a wait with a time-out leaves an item in sclang's scheduler queue.
+	init { loaded = CondVar.new; loadedAll = CondVar.new }
 
 	// What makes two BreathSounds the same set: the folder, and each take's path, length and gain.
 	*keyOf { |sounds|
@@ -125,8 +128,8 @@ BreatherTakes {
 			bufs = this.buffers;
 			server.sendBundle(nil, *this.messages);
 			server.sync;
-			bufs.do { |buf| buf.updateInfo({ count = count + 1; cond.signalAll }) };
-			cond.waitFor(loadLimit, { count == bufs.size });
+			bufs.do { |buf| buf.updateInfo({ count = count + 1; loaded.signalAll }) };
+			loaded.waitFor(loadLimit, { count == bufs.size });
 			failure = case
 			{ count < bufs.size } { "the server did not load the breath takes in % s".format(loadLimit) }
 			{ bufs.any { |buf| buf.numFrames.isNil or: { buf.numFrames == 0 } } } {
@@ -136,8 +139,8 @@ BreatherTakes {
 		};
 		failure !? { this.prForget };
 		loading = false;
-		cond.signalAll;
+		loadedAll.signalAll;
 	}
 
-	prAwait { cond.waitFor(loadLimit * 2, { loading.not }) }
+	prAwait { loadedAll.waitFor(loadLimit * 2, { loading.not }) }
 }
