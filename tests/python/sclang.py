@@ -28,6 +28,19 @@ def start_sclang(script: Path, extra_env: dict[str, str]) -> tuple[subprocess.Po
     return proc, tmp
 
 
+def run_script(script: Path, extra_env: dict[str, str], timeout: float = 120) -> str:
+    """Run sclang on a script that exits by itself; what it printed (up to a kill on time-out)."""
+    proc, tmp = start_sclang(script, extra_env)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+    finally:
+        tmp.cleanup()
+    return str(out)
+
+
 def read_lines(proc: subprocess.Popen) -> tuple[list[str], threading.Thread]:
     """What a started sclang prints, collected line by line as it comes, by a thread."""
     lines: list[str] = []

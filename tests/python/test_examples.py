@@ -6,22 +6,13 @@ those that do not: a renamed class or method, a block cut in two, a missing brac
 
 from __future__ import annotations
 
-import subprocess
-
-from sclang import ROOT, start_sclang
+from sclang import ROOT, run_script
 
 
 def test_every_paragraph_of_every_example_compiles() -> None:
     examples = sorted((ROOT / "examples").glob("*.scd"))
     assert examples, "no examples/*.scd"
-    proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "examples.scd", {})
-    try:
-        out, _ = proc.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-    finally:
-        tmp.cleanup()
+    out = run_script(ROOT / "tests" / "e2e" / "examples.scd", {})
     totals = [line.split() for line in out.splitlines() if line.startswith("EXAMPLES ")]
     assert totals, f"sclang did not finish compiling the examples:\n{out[-3000:]}"
     count, bad = int(totals[0][1]), int(totals[0][2])

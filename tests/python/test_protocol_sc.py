@@ -9,11 +9,10 @@ markers), so a change on one side that the other does not follow fails here.
 from __future__ import annotations
 
 import json
-import subprocess
 from importlib import metadata
 
 import pytest
-from sclang import ROOT, start_sclang
+from sclang import ROOT, run_script
 from test_natural_render import PARAMS_HELP, help_presets
 
 from breather import groups, protocol
@@ -21,14 +20,7 @@ from breather import groups, protocol
 
 @pytest.fixture(scope="module")
 def facts() -> dict:
-    proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "facts.scd", {})
-    try:
-        out, _ = proc.communicate(timeout=120)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-    finally:
-        tmp.cleanup()
+    out = run_script(ROOT / "tests" / "e2e" / "facts.scd", {})
     lines = [line for line in out.splitlines() if line.startswith("FACTS ")]
     assert lines, f"sclang printed no facts:\n{out[-3000:]}"
     found: dict = json.loads(lines[0][len("FACTS "):])
