@@ -59,14 +59,16 @@ def main() -> None:
                 print(run.output[-3000:])
                 print(f"{program} {count:4d}: the run did not finish")
                 continue
-            print(f"{program} {count:4d} characters: {run.frames_lost} frames lost, {run.late_groups} late groups, "
+            print(f"{program} {count:4d} characters ({run.protocol}): {run.frames_lost} frames lost, "
+                  f"{run.late_groups} late groups, "
                   f"{run.holds} holds, {len(run.misspoken())} texts misspoken; "
                   f"server avgCPU {run.figure('CPU', 'avg'):.1f}% peak {run.figure('CPU', 'peak'):.1f}%, "
                   f"process {run.server_cpu / run.seconds:.0%} of a core; sclang {run.sclang_cpu / run.seconds:.0%} "
                   f"of a core ({run.sclang_cpu / max(1, run.received) * 1e6:.0f} µs a bundle forwarded); "
                   f"{run.received / run.seconds:.0f} bundles/s received over {run.seconds:.1f} s; sidecar "
                   f"p50 {run.figure('SIDECAR', 'p50'):.1f} ms p99 {run.figure('SIDECAR', 'p99'):.1f} ms "
-                  f"({run.figure('SIDECAR', 'replies'):.0f} group replies)")
+                  f"({run.figure('SIDECAR', 'replies'):.0f} group replies); {run.sclang_drops} datagrams dropped "
+                  f"at sclang's UDP socket")
 
 
 if __name__ == "__main__":

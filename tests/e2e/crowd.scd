@@ -44,7 +44,8 @@ Routine {
 		inf.wait;
 	};
 	crowd.do { |b| b.lead = lead; b.addClient(client) };
-	"CROWD READY % sclang % server % %".format(texts.size, thisProcess.pid, s.pid, Server.program.basename).postln;
+	"CROWD READY % sclang % server % % lang % %".format(texts.size, thisProcess.pid, s.pid, Server.program.basename,
+		NetAddr.langPort, s.options.protocol).postln;
 	2.wait;  // quiet breathing first
 	started = Main.elapsedTime;
 	"CROWD SPEAKING".postln;

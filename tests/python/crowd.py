@@ -40,6 +40,16 @@ def crowd_texts(count: int, words: int) -> list[str]:
     return [" ".join((prose * 2)[i * step:i * step + words]) for i in range(count)]
 
 
+def udp_drops(port: int) -> int:
+    """Datagrams the kernel dropped for the UDP socket bound to `port` (its receive buffer was
+    full), from /proc/net/udp; -1 when no such socket is open."""
+    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+        fields = line.split()
+        if int(fields[1].rsplit(":", 1)[1], 16) == port:
+            return int(fields[-1])
+    return -1
+
+
 def cpu_seconds(pid: int) -> float:
     """User and system CPU time a process has used (from /proc)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -71,6 +81,8 @@ class CrowdRun:
     server_cpu: float  # and the server process
     received: int  # datagrams (frames and events, one a bundle) this client received over them
     counts: dict[str, dict[str, int]]  # sclang's own per character: groups, holds, late, frames
+    sclang_drops: int  # datagrams dropped at sclang's UDP socket from its start until all were idle
+    protocol: str  # how the server and sclang talk: udp, or tcp (Breather.prepareOptions)
 
     def line(self, name: str) -> re.Match[str] | None:
         return re.search(rf"^CROWD {name} (.*)$", self.output, re.MULTILINE)
@@ -122,15 +134,17 @@ def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, l
     marks: dict[str, tuple[float, float, int]] = {}
     pids: list[int] = []
     datagrams: list[bytes] = []
+    drops: list[int] = []
 
     def read_output() -> None:
         assert proc.stdout is not None
         for text in proc.stdout:
             lines.append(text)
-            if found := re.match(r"CROWD READY \d+ sclang (\d+) server (\d+)", text):
+            if found := re.match(r"CROWD READY \d+ sclang (\d+) server (\d+) \S+ lang (\d+)", text):
                 pids.extend(int(p) for p in found.groups())
             elif pids and text.startswith(("CROWD SPEAKING", "CROWD DONE")):
                 marks[text.split()[1]] = (cpu_seconds(pids[0]), cpu_seconds(pids[1]), len(datagrams))
+                drops.append(udp_drops(pids[2]))
 
     reader = threading.Thread(target=read_output, daemon=True)
     reader.start()
@@ -168,5 +182,7 @@ def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, l
               for found in re.finditer(r"^CROWD CHARACTER (\S+) (.*)$", output, re.MULTILINE)}
     done = re.search(r"^CROWD DONE (\S+) s", output, re.MULTILINE)
     spent = [marks[k] for k in ("SPEAKING", "DONE")] if len(marks) == 2 else [(0.0, 0.0, 0), (0.0, 0.0, 0)]
+    protocol = re.search(r"^CROWD READY .* lang \d+ (\w+)", output, re.MULTILINE)
     return CrowdRun(texts, output, dict(characters), float(done.group(1)) if done else -1.0,
-                    spent[1][0] - spent[0][0], spent[1][1] - spent[0][1], spent[1][2] - spent[0][2], counts)
+                    spent[1][0] - spent[0][0], spent[1][1] - spent[0][1], spent[1][2] - spent[0][2], counts,
+                    drops[-1] if drops else -1, protocol.group(1) if protocol else "?")

@@ -60,7 +60,9 @@ BreatherLifecycle {
 			cond.waitFor(bootLimit, { booted });
 			if(booted.not) { ^this.prFail("the server % did not boot in % s".format(server.name, bootLimit)) };
 		};
-		BreatherSynthDefs.load(server);
+		if(BreatherSynthDefs.ensure(server).not) {
+			^this.prFail("the server % did not take the SynthDefs in % s".format(server.name, BreatherSynthDefs.syncLimit))
+		};
 		// The sidecar first: starting it loads the machine, and the rig's clock starts after.
 		sidecar.ensureRunning({ answered = true; cond.signalAll }, { |msg| why = msg; cond.signalAll });
 		cond.waitFor(sidecarLimit, { answered or: { why.notNil } });

@@ -28,6 +28,12 @@ BreatherRig {
 	// spoken, the one fetched, one fading out); real-time memory for those synths (KB, with
 	// room to spare: a control or mirror synth takes a few KB).
 	classvar <nodesPerCharacter = 8, <buffersPerCharacter = 4, <memoryPerCharacter = 128;
+	// Above this many characters the server talks to sclang over TCP. Over UDP every mirror
+	// frame is a datagram (60 a second per character), and sclang's socket buffer (the
+	// system's default, about 200 small datagrams) drops them whenever the interpreter is
+	// busy for longer than it holds: 26 ms of 128 characters' frames, and with a frame a
+	// /synced or a /b_info a character waits for. TCP's buffer grows, and nothing is dropped.
+	classvar <udpCharacters = 16;
 
 	*new { |server| ^super.newCopyArgs(server) }
 
@@ -35,7 +41,8 @@ BreatherRig {
 	*audioChannels { ^BreatherMirror.valueNames.size + 1 }
 
 	// ServerOptions raised where they are too small for `characters` characters on one
-	// server (audio buses, nodes, buffers, real-time memory); set them before it boots.
+	// server (audio buses, nodes, buffers, real-time memory), and TCP for more than
+	// udpCharacters; set them before it boots.
 	*prepareOptions { |options, characters|
 		var hardware = options.numOutputBusChannels + options.numInputBusChannels;
 		// Room beyond the characters: the user's own nodes and buffers, and the breath takes.
@@ -44,6 +51,7 @@ BreatherRig {
 		options.maxNodes = options.maxNodes.max((characters * nodesPerCharacter + spare).nextPowerOfTwo);
 		options.numBuffers = options.numBuffers.max((characters * buffersPerCharacter + spare).nextPowerOfTwo);
 		options.memSize = options.memSize.max((characters * memoryPerCharacter).nextPowerOfTwo);
+		if(characters > udpCharacters) { options.protocol = \tcp };
 		^options
 	}
 
@@ -98,7 +106,7 @@ BreatherRig {
 		parallel = BreatherParallel.retain(server);
 		this.prAllocateNodes;
 		this.buildNodes(low, Main.elapsedTime, latency);
-		server.sync;
+		if(BreatherSync.wait(server).not) { this.free; ^"the server % did not answer /sync".format(server.name) };
 		^nil
 	}
 

@@ -29,6 +29,10 @@ BreatherSidecar {
 	var <port, <addr, <pid, <startedHere = false, <restarts = 0;
 	var <version, <inbox, <maxTextBytes;
 	var responders, pending, watcher, sweeping = false, misses = 0, starting = false, users = 0, fileCounter = 0;
+	// A process stopped here that has not exited yet, and since when: until it exits, a pong
+	// from it would be taken for a living sidecar's (a character freed, another made at once).
+	var dying, dyingSince;
+	classvar <dyingLimit = 2, <dyingPoll = 0.02;
 	var <>pingInterval = 1, <>missesBeforeRestart = 2;
 	// Seconds from each request to its reply, the latest `keptReplyTimes` for each address:
 	// how quickly the sidecar answers under the load of the moment (a crowd, a benchmark).
@@ -133,14 +137,20 @@ BreatherSidecar {
 	// Call `onReady` once the sidecar answers, starting it first if nothing answers;
 	// `onFail` gets a message when none answers, or one of another version.
 	ensureRunning { |onReady, onFail, limit = 20|
-		var checked = { |pong|
+		var checked;
+		if(dying.notNil and: { Main.elapsedTime - dyingSince < dyingLimit }) {
+			^SystemClock.sched(dyingPoll, { this.ensureRunning(onReady, onFail, limit); nil })
+		};
+		checked = { |pong|
 			if(pong[\version] == Breather.version) { onReady.value(pong) } {
 				onFail.value("the sidecar on port % is version %, the class library %: stop it, "
 					"or run `make setup` so that both are the same".format(port, pong[\version], Breather.version))
 			}
 		};
+		// A process started here that is still running is busy, not missing: wait for it
+		// (the watcher restarts one that stays silent), do not kill it for a start of its own.
 		this.ping(checked, {
-			this.start;
+			if(this.prRunningHere.not) { this.start };
 			this.prAwaitPong(checked, onFail, limit);
 		}, startPingTimeout);
 	}
@@ -154,7 +164,10 @@ BreatherSidecar {
 		// sidecar writes its own log (`breather serve --help`).
 		command = [this.class.command, "serve", "--host", "127.0.0.1", "--port", port.asString,
 			"--parent-pid", thisProcess.pid.asString] ++ extraArgs.collect(_.asString);
-		pid = command.unixCmd({ |code, exitPid| if(exitPid == pid) { pid = nil } }, false);
+		pid = command.unixCmd({ |code, exitPid|
+			if(exitPid == pid) { pid = nil };
+			if(exitPid == dying) { dying = nil };
+		}, false);
 		startedHere = true;
 		SystemClock.sched(startGrace, { starting = false; nil });
 	}
@@ -162,7 +175,11 @@ BreatherSidecar {
 	// Stop a process we started, by its own pid; leave one somebody else started.
 	stop {
 		watcher !? { watcher.stop; watcher = nil };
-		if(startedHere and: { pid.notNil }) { ("kill" + pid).unixCmd(postOutput: false) };
+		if(startedHere and: { pid.notNil }) {
+			dying = pid;
+			dyingSince = Main.elapsedTime;
+			("kill" + pid).unixCmd(postOutput: false);
+		};
 		pid = nil;
 		startedHere = false;
 	}
@@ -224,6 +241,8 @@ BreatherSidecar {
 		times.add(Main.elapsedTime - waiting[\sent]);
 		if(times.size > keptReplyTimes) { times.removeAt(0) };
 	}
+
+	prRunningHere { ^startedHere and: { pid.notNil } }
 
 	prAwaitPong { |onReady, onFail, limit|
 		var deadline = SystemClock.seconds + limit;

@@ -127,7 +127,7 @@ BreatherTakes {
 		if(failure.isNil) {
 			bufs = this.buffers;
 			server.sendBundle(nil, *this.messages);
-			server.sync;
+			BreatherSync.wait(server, loadLimit);
 			bufs.do { |buf| buf.updateInfo({ count = count + 1; loaded.signalAll }) };
 			loaded.waitFor(loadLimit, { count == bufs.size });
 			failure = case
