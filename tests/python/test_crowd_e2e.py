@@ -36,7 +36,8 @@ def test_no_frame_is_lost(crowd):
         assert character.untagged == 0, f"{name}: every frame in a time-tagged bundle"
     print(f"{CHARACTERS} characters, {sum(len(c.counters) for c in crowd.characters.values())} frames over "
           f"{crowd.seconds:.1f} s; sclang {crowd.sclang_cpu / crowd.seconds:.0%} of a core, "
-          f"scsynth {crowd.server_cpu / crowd.seconds:.0%}; {crowd.sclang_drops} datagrams dropped at sclang; {crowd.line('SIDECAR') and crowd.line('SIDECAR').group(1)}")
+          f"scsynth {crowd.server_cpu / crowd.seconds:.0%}; {crowd.sclang_drops} datagrams dropped at sclang; "
+          f"{crowd.line('SIDECAR') and crowd.line('SIDECAR').group(1)}")
 
 
 def test_no_group_is_late_and_no_breath_is_held(crowd):
