@@ -12,23 +12,28 @@ sidecar's reply times to the characters' group requests (p50, p99) under that lo
 Needs JACK: run inside tests/harness/with-jack.sh.
 Run: tests/harness/with-jack.sh .venv/bin/python tests/bench_crowd.py [COUNT ...] [--server scsynth|supernova|both]
 
-Measured on the machine this was written on (2 cores, JACK's dummy driver, 2026-12-15):
-  scsynth 8: 0 lost, 0 late, 0 held; avgCPU 2.6% (peak 4.9%); scsynth 2%, sclang 2% of a core; p99 14.4 ms
-  scsynth 32: 0 lost, 0 late, 0 held; avgCPU 8.3% (peak 10.5%); scsynth 8%, sclang 7% of a core
-    (34 µs of sclang a bundle forwarded); sidecar p99 14.0 ms
-  scsynth 128: does not finish. First all 128 started, then sclang printed "scheduler queue is
-    full" once they spoke. With the waits that filled that queue mended (a sweep for the
-    sidecar's time-outs, one wake per loaded set of breath takes, a polled end here), two runs
-    then stalled at the start instead: from about the 60th character on, 44-46 characters never
-    left \\starting while the others breathed and mirrored; sclang, forwarding their frames on a
-    core it shares, is the likely limit (not proved)
-  supernova 8: avgCPU 24.6% (peak 36.2%), process 7% of a core; 32: avgCPU 38.7% (peak 83.6%),
-    process 26% of a core; otherwise as scsynth. On 2 cores, shared with sclang and the sidecar,
-    supernova's ParGroup costs more than it gives (its threads wait for each other every block,
-    and a character is a few cheap UGens): use scsynth here; supernova pays on more cores.
-No before/after figure of BreatherReplies (one responder per server instead of one per
-character) was taken: started all at once, 32 characters hung in \\starting (the 17th to the
-26th) with and without it, and the comparison in waves was not run.
+Measured on the machine this was written on (2 cores, JACK's dummy driver, 2026-12-15), after
+the SynthDefs went once per boot, the /sync that is sent again (BreatherSync) and TCP between
+server and sclang above 16 characters (Breather.prepareOptions):
+  scsynth    8 (udp): 0 lost, 0 late, 0 held; avgCPU 2.5% (peak 3.1%); scsynth 3%, sclang 2% of a core;
+    sidecar p50 10.5 ms, p99 15.3 ms
+  scsynth   32 (tcp): 0 lost, 0 late, 0 held; avgCPU 9.1% (peak 12.1%); scsynth 10%, sclang 7% of a core
+    (35 µs a bundle forwarded); sidecar p99 18.2 ms
+  scsynth  128 (tcp): 0 lost, 0 late, 0 held, every word once; avgCPU 50.6% (peak 79.6%); scsynth 36%,
+    sclang 22% of a core (29 µs a bundle, 7,568 bundles/s to the client); sidecar p50 7.9 ms, p99 26.3 ms
+  supernova  8 (udp): avgCPU 6.3% (peak 16.6%), process 7%; 32 (tcp): avgCPU 14.3% (peak 18.1%), process 20%;
+    128 (tcp): avgCPU 66.4% (peak 93.4%), process 73% of a core, sclang 24%; otherwise as scsynth, nothing
+    lost, late or held. On 2 cores, shared with sclang and the sidecar, supernova's ParGroup costs more than
+    it gives (its threads wait for each other every block, and a character is a few cheap UGens): use
+    scsynth here; supernova pays on more cores.
+  0 datagrams dropped at sclang's UDP socket in every run.
+Before (UDP at every size, every character reading and sending the SynthDefs): 128 never finished. From
+about the 20th character started at once, a character now and then stayed in \\starting for good: the
+socket had dropped its /synced (212,992 bytes of receive buffer, about 200 small datagrams, overflow
+whenever the interpreter is busy for 26 ms of 128 characters' frames; each start kept it busy 25 ms
+reading the SynthDefs), and Server:sync waits for that answer with no time-out. Over UDP with those
+fixed, 128 started and spoke, but 146 datagrams were dropped, and two characters waited for good for a
+/b_info of their speech buffer after their first group (2 late, 2 held).
 """
 
 from __future__ import annotations

@@ -140,7 +140,7 @@ def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, l
         assert proc.stdout is not None
         for text in proc.stdout:
             lines.append(text)
-            if found := re.match(r"CROWD READY \d+ sclang (\d+) server (\d+) \S+ lang (\d+)", text):
+            if found := re.match(r"CROWD READY \d+ sclang (\d+) server (\d+) .* lang (\d+)", text):
                 pids.extend(int(p) for p in found.groups())
             elif pids and text.startswith(("CROWD SPEAKING", "CROWD DONE")):
                 marks[text.split()[1]] = (cpu_seconds(pids[0]), cpu_seconds(pids[1]), len(datagrams))

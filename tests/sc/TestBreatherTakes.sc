@@ -102,6 +102,32 @@ TestBreatherTakes : BreatherTest {
 		a.free;
 	}
 
+	// And once per boot: the first after a boot sends the SynthDefs, the others wait for it.
+	test_aCrowdStartingAtOnceSendsTheSynthDefsOnce {
+		var fresh, before, crowd, cond = CondVar.new, booted = false;
+		fresh = BreatherTestSupport.bootPrivateServer(\breatherTestTakesDefs);
+		if(fresh.isNil) { ^this.failed(thisMethod, "the server did not boot") };
+		before = BreatherSynthDefs.sends;
+		crowd = 3.collect { |i| this.keep(Breather(fresh, "defs%".format(i).asSymbol, sidecarPort: port)) };
+		crowd.do { |b| BreatherTestSupport.waitForStart(b) };
+		this.assert(crowd.every(_.ready), "all three started: %".format(crowd.collect(_.status)));
+		this.assertEquals(BreatherSynthDefs.sends - before, 1, "and the SynthDefs were sent once");
+		this.tearDown;
+		// The same Server, booted again: a new server process, which has none of them.
+		fresh.quit({ cond.signalAll }, { cond.signalAll });
+		cond.waitFor(10, { fresh.serverRunning.not });
+		fresh.waitForBoot({ booted = true; cond.signalAll });
+		cond.waitFor(20, { booted });
+		if(booted.not) { BreatherTestSupport.quitServer(fresh); ^this.failed(thisMethod, "the server did not boot again") };
+		before = BreatherSynthDefs.sends;
+		crowd = [this.keep(Breather(fresh, \defsAgain, sidecarPort: port))];
+		BreatherTestSupport.waitForStart(crowd[0]);
+		this.assert(crowd[0].ready, "after a reboot a character starts");
+		this.assertEquals(BreatherSynthDefs.sends - before, 1, "and sends them again, to the new server process");
+		this.tearDown;
+		BreatherTestSupport.quitServer(fresh);
+	}
+
 	test_aServerWithTooFewBusesSaysSo {
 		var small, b;
 		// Room for one character's buses (after the two outputs) and not a second's.

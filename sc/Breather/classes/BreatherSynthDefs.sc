@@ -12,6 +12,7 @@ BreatherSynthDefs {
 	// How long a server may take to have them.
 	classvar <syncLimit = 10;
 	classvar defs, sent;  // server -> \sending or \sent, since its boot
+	classvar <sends = 0;  // how many times they were sent to a server, for the tests
 
 	*initClass {
 		sent = IdentityDictionary.new;
@@ -45,6 +46,7 @@ BreatherSynthDefs {
 	*prSend { |server|
 		var done;
 		sent[server] = \sending;
+		sends = sends + 1;
 		this.all.do { |def| def.add };
 		done = BreatherSync.wait(server, syncLimit);
 		if(done) { sent[server] = \sent } { sent.removeAt(server) };
