@@ -1,22 +1,44 @@
 /*
 BreatherSync against a stand-in server that drops the first answer, and one that never
 answers; and the protocol Breather.prepareOptions picks for a crowd. The stand-in is sclang's
-own port: its /sync responder drops or answers, and its answers come from the address the
-stand-in Server has, as a real server's would.
+own port: its /sync and /b_query responders drop or answer, and its answers come from the
+address the stand-in Server has, as a real server's would.
 */
 TestBreatherSync : UnitTest {
-	var responder;
+	var responders;
 
-	tearDown { responder !? { responder.free }; responder = nil }
+	tearDown { responders.do(_.free); responders = nil }
 
-	// A Server whose address is sclang's own port; `answer` gets each /sync's id and its count.
-	standIn { |answer|
-		var server = Server(\breatherSyncStandIn, NetAddr("127.0.0.1", NetAddr.langPort)), count = 0;
-		responder = OSCFunc({ |msg|
-			count = count + 1;
-			answer.value(server, msg[1], count);
-		}, '/sync', server.addr);
+	// A Server whose address is sclang's own port; `answer` gets each /sync's id and its
+	// count, `query` (if given) each /b_query's buffer number and its count.
+	standIn { |answer, query|
+		var server = Server(\breatherSyncStandIn, NetAddr("127.0.0.1", NetAddr.langPort)), syncs = 0, queries = 0;
+		responders = [
+			OSCFunc({ |msg| syncs = syncs + 1; answer.value(server, msg[1], syncs) }, '/sync', server.addr),
+			OSCFunc({ |msg| queries = queries + 1; query.value(server, msg[1], queries) }, '/b_query', server.addr)
+		];
 		^server
+	}
+
+	test_aLostBufferInfoIsAskedForAgain {
+		var asked = 0, buf, told, server = this.standIn({ |s, id| s.addr.sendMsg('/synced', id) }, { |s, bufnum, count|
+			asked = count;
+			if(count > 1) { s.addr.sendMsg('/b_info', bufnum, 4800, 1, 48000.0) }
+		});
+		buf = Buffer(server, nil, nil, 0);
+		told = BreatherSync.info(buf, 5);
+		this.assert(told, "the second /b_query was answered");
+		this.assertEquals(asked, 2, "the first, whose answer was lost, was asked again once");
+		this.assertEquals(buf.numFrames, 4800, "and the buffer knows what it holds");
+	}
+
+	test_aBufferThatIsNeverToldOfGivesUp {
+		var buf, told, started = Main.elapsedTime;
+		var server = this.standIn({ |s, id| s.addr.sendMsg('/synced', id) });
+		buf = Buffer(server, nil, nil, 1);
+		told = BreatherSync.info(buf, 1.5);
+		this.assert(told.not, "no /b_info: false");
+		this.assert(Main.elapsedTime - started < 2, "after the limit");
 	}
 
 	test_aLostAnswerIsAskedForAgain {

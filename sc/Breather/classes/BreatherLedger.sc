@@ -213,8 +213,9 @@ BreatherLedger {
 		};
 		p[\reply] = reply;
 		if(reply[\status] == "ok") {
-			Buffer.read(server, reply[\path], action: { |buf|
-				if(prefetch === p and: { freed.not } and: { buf.numFrames.notNil }) {
+			Routine {
+				var buf = Buffer.read(server, reply[\path]), told = BreatherSync.info(buf);
+				if(prefetch === p and: { freed.not } and: { told } and: { (buf.numFrames ? 0) > 0 }) {
 					p[\buffer] = buf;
 					buffers.add(buf);
 					this.prReady(p);
@@ -226,7 +227,7 @@ BreatherLedger {
 						this.prReady(p);
 					};
 				};
-			});
+			}.play(SystemClock);
 		} {
 			"Breather %: %; speaking on an estimate".format(name, reply[\message]).warn;
 			this.prReady(p);

@@ -1,6 +1,7 @@
 /*
 BreatherSync: wait, from a Routine, until a server has done the asynchronous commands sent
-to it before (/sync, answered by /synced), without waiting forever for a lost answer.
+to it before (/sync, answered by /synced), or has said what a buffer holds (/b_query,
+answered by /b_info), without waiting forever for a lost answer.
 
 `Server:sync` waits for its one /synced with no time-out. The answer is a UDP datagram, and
 sclang's socket drops datagrams when they come faster than it reads them: a crowd's mirror
@@ -8,7 +9,9 @@ frames (60 a second per character) fill its receive buffer (the system's default
 small datagrams) whenever the interpreter is busy for a few tens of milliseconds. A character
 whose /synced was dropped then never started. Here a /sync that has no answer after `retry`
 seconds is sent again (the server answers the new one once everything before it is done,
-so one answer of any of them will do), until `limit` seconds have gone.
+so one answer of any of them will do), until `limit` seconds have gone. A buffer's
+/b_query is asked again in the same way (`info`), once the server has done what came before:
+Buffer.read's own answer, lost, left a character waiting for its speech for good.
 
 The wait polls every `poll` seconds instead of waiting on a condition with a time-out: each
 woken wait with a time-out leaves an item in sclang's scheduler queue until its time-out,
@@ -30,5 +33,20 @@ BreatherSync {
 		};
 		func.free;
 		^answered
+	}
+
+	// True once the server has said what each of `buffers` (a Buffer or an Array of them, on
+	// one server) holds, their numFrames and so on then set, after everything sent to it
+	// before (a read, say) is done; false after `limit` seconds.
+	*info { |buffers, limit = 10|
+		var waiting = buffers.asArray.as(IdentitySet), deadline = Main.elapsedTime + limit, resent;
+		if(waiting.isEmpty) { ^true };
+		if(this.wait(waiting.choose.server, limit).not) { ^false };
+		while { waiting.notEmpty and: { Main.elapsedTime < deadline } } {
+			waiting.copy.do { |buf| buf.updateInfo({ waiting.remove(buf) }) };
+			resent = Main.elapsedTime + retry;
+			while { waiting.notEmpty and: { Main.elapsedTime < resent.min(deadline) } } { poll.wait };
+		};
+		^waiting.isEmpty
 	}
 }

@@ -20,16 +20,14 @@ BreatherTakes {
 	classvar <loadLimit = 10;
 	// Server -> key (BreatherTakes.keyOf) -> the shared set.
 	classvar shared;
-	var <server, <sounds, <key, <noseBufs, <mouthBufs, <users = 0, <failure, loading = false, loaded, loadedAll;
+	var <server, <sounds, <key, <noseBufs, <mouthBufs, <users = 0, <failure, loading = false, loadedAll;
 
 	*initClass { shared = IdentityDictionary.new }
 
 	*new { |server, sounds, key| ^super.newCopyArgs(server, sounds ? BreathSounds.default, key).init }
 
-	// Two conditions: the loader's own, signalled by every buffer, and the one the other users
-	// wait on, signalled once. One for both would wake every waiting character for every buffer,
-	// and each wake of a wait with a time-out leaves an item in sclang's scheduler queue.
-	init { loaded = CondVar.new; loadedAll = CondVar.new }
+	// The condition the other users wait on, signalled once the set is loaded.
+	init { loadedAll = CondVar.new }
 
 	// What makes two BreathSounds the same set: the folder, and each take's path, length and gain.
 	*keyOf { |sounds|
@@ -121,17 +119,15 @@ BreatherTakes {
 	// Load the takes and check, from the server, that each holds frames. Callers that come
 	// meanwhile wait in prAwait.
 	prLoad {
-		var count = 0, bufs;
+		var told, bufs;
 		loading = true;
 		this.prAllocate;
 		if(failure.isNil) {
 			bufs = this.buffers;
 			server.sendBundle(nil, *this.messages);
-			BreatherSync.wait(server, loadLimit);
-			bufs.do { |buf| buf.updateInfo({ count = count + 1; loaded.signalAll }) };
-			loaded.waitFor(loadLimit, { count == bufs.size });
+			told = BreatherSync.info(bufs, loadLimit);
 			failure = case
-			{ count < bufs.size } { "the server did not load the breath takes in % s".format(loadLimit) }
+			{ told.not } { "the server did not load the breath takes in % s".format(loadLimit) }
 			{ bufs.any { |buf| buf.numFrames.isNil or: { buf.numFrames == 0 } } } {
 				"the server could not read the breath takes of %".format(sounds.folder)
 			};
