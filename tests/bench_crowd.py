@@ -1,7 +1,7 @@
 """Benchmark: a crowd of live characters on one server, each mirrored at 60 Hz to one client.
 
-For each count of characters (default 8, 32 and 128), every character speaks a text of its
-own at once (the says spread over two seconds, each breathing in two seconds after its say,
+For each count of characters (default 8, 32 and 128), all started at once, every character
+speaks a text of its own at once (the says spread over two seconds, each breathing in two seconds after its say,
 the sidecar's render cache cold) on one private server on JACK, and mirrors its frames to
 this process (tests/python/crowd.py), which counts what it received. Prints per count:
 frames lost (gaps in each character's counters), late groups (breaths begun before their
@@ -26,7 +26,9 @@ server and sclang above 16 characters (Breather.prepareOptions):
     lost, late or held. On 2 cores, shared with sclang and the sidecar, supernova's ParGroup costs more than
     it gives (its threads wait for each other every block, and a character is a few cheap UGens): use
     scsynth here; supernova pays on more cores.
-  0 datagrams dropped at sclang's UDP socket in every run.
+  0 datagrams dropped at sclang's UDP socket in every run. Those runs started the characters in
+  waves of 8; 128 started at once were all running 3.9 s after the boot, and spoke with nothing
+  late or held (avgCPU 63.6%, peak 98.0%; sidecar p99 29.5 ms).
 Before (UDP at every size, every character reading and sending the SynthDefs): 128 never finished. From
 about the 20th character started at once, a character now and then stayed in \\starting for good: the
 socket had dropped its /synced (212,992 bytes of receive buffer, about 200 small datagrams, overflow

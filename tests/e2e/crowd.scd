@@ -12,7 +12,7 @@ var texts = File.readAllString("BREATHER_TEXTS_FILE".getenv).split($\n).reject(_
 var spread = ("BREATHER_SPREAD".getenv ? "2").asFloat;
 var lead = ("BREATHER_LEAD".getenv ? "2").asFloat;
 var limit = ("BREATHER_LIMIT".getenv ? "120").asFloat;
-var wave = ("BREATHER_WAVE".getenv ? "8").asInteger;
+var wave = ("BREATHER_WAVE".getenv ? texts.size.asString).asInteger;
 var percentile = { |values, p| var sorted = values.asArray.sort; sorted[(p / 100 * (sorted.size - 1)).round.asInteger] };
 // A cache of the sidecar's own (a cold one, say), when BREATHER_SIDECAR_CACHE names it.
 "BREATHER_SIDECAR_CACHE".getenv !? { |dir| BreatherSidecar.extraArgs = ["--cache", dir] };
@@ -26,7 +26,7 @@ Routine {
 	s.waitForBoot({ booted = true; cond.signalAll });
 	cond.waitFor(30, { booted });
 	if(booted.not) { "CROWD: server did not boot".postln; 1.exit; inf.wait };
-	// The crowd comes in waves of `wave`, each once the one before is running.
+	// The crowd starts at once (or in waves of BREATHER_WAVE, each once the one before runs).
 	crowd = List.new;
 	texts.clump(wave).do { |some|
 		var made = some.collect { |text, j| Breather(s, "c%".format(crowd.size + j).asSymbol, sidecarPort: sidecarPort) };
