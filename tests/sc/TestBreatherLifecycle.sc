@@ -40,6 +40,28 @@ TestBreatherLifecycle : BreatherTest {
 		sidecar.free;
 	}
 
+	// The last character's free stops the sidecar it started; one made at once must not take
+	// the pong of that process, still on its way out, for a living sidecar's (it then waited
+	// for the watcher to restart it, about 3 s, and held its first breath).
+	test_aCharacterMadeAsAnotherIsFreedStartsItsOwnSidecar {
+		var port = BreatherTestSupport.freeUdpPort, first, second, firstPid, result;
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		first = BreatherTestSupport.character(server, \leaving, port);
+		this.assert(first.notNil, "the first character is ready");
+		if(first.isNil) { ^this };
+		firstPid = first.sidecar.pid;
+		first.free;
+		second = this.keep(BreatherTestSupport.character(server, \arriving, port));
+		this.assert(second.notNil, "one made at once starts");
+		if(second.isNil) { ^this };
+		this.assert(second.sidecar.pid.notNil and: { second.sidecar.pid != firstPid },
+			"with a sidecar of its own (pid % after %)".format(second.sidecar.pid, firstPid));
+		result = BreatherTestSupport.speak(second, "Hello there. A short line to say.", 30);
+		this.assert(result[\finished], "it speaks");
+		this.assertEquals(second.holds, 0, "without holding its first breath");
+		this.assertEquals(second.sidecar.restarts, 0, "and without waiting for the watcher to restart the sidecar");
+	}
+
 	test_aSlowSidecarMakesTheCharacterHoldItsBreath {
 		var port = BreatherTestSupport.freeUdpPort, b, result;
 		var pythonPath = "BREATHER_TESTS_DIR".getenv +/+ "../python";

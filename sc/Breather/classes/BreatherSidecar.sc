@@ -28,7 +28,7 @@ BreatherSidecar {
 	classvar <timeoutSweep = 0.05;
 	var <port, <addr, <pid, <startedHere = false, <restarts = 0;
 	var <version, <inbox, <maxTextBytes;
-	var responders, pending, watcher, sweeping = false, misses = 0, starting = false, users = 0, fileCounter = 0;
+	var responders, pending, watcher, sweeping = false, misses = 0, starting = false, starts = 0, users = 0, fileCounter = 0;
 	// A process stopped here that has not exited yet, and since when: until it exits, a pong
 	// from it would be taken for a living sidecar's (a character freed, another made at once).
 	var dying, dyingSince;
@@ -156,9 +156,10 @@ BreatherSidecar {
 	}
 
 	start {
-		var command;
+		var command, thisStart;
 		if(starting) { ^this };
 		starting = true;
+		thisStart = starts = starts + 1;
 		if(startedHere and: { pid.notNil }) { ("kill" + pid).unixCmd(postOutput: false) };
 		// An argument list, not a shell line: nothing in extraArgs is interpreted. The
 		// sidecar writes its own log (`breather serve --help`).
@@ -169,12 +170,14 @@ BreatherSidecar {
 			if(exitPid == dying) { dying = nil };
 		}, false);
 		startedHere = true;
-		SystemClock.sched(startGrace, { starting = false; nil });
+		// The grace of this start, not of one before a stop.
+		SystemClock.sched(startGrace, { if(thisStart == starts) { starting = false }; nil });
 	}
 
 	// Stop a process we started, by its own pid; leave one somebody else started.
 	stop {
 		watcher !? { watcher.stop; watcher = nil };
+		starting = false;  // a start after this one is a start, not the same one again
 		if(startedHere and: { pid.notNil }) {
 			dying = pid;
 			dyingSince = Main.elapsedTime;
@@ -264,8 +267,9 @@ BreatherSidecar {
 			loop {
 				pingInterval.wait;
 				this.ping({ misses = 0 }, {
-					misses = misses + 1;
-					if(misses >= missesBeforeRestart and: { starting.not }) {
+					// While a process is being started, its silence is not a miss.
+					misses = if(starting) { 0 } { misses + 1 };
+					if(misses >= missesBeforeRestart) {
 						misses = 0;
 						restarts = restarts + 1;
 						this.start;
