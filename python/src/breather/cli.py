@@ -11,6 +11,7 @@ Ctrl-C one line and status 130.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import os
@@ -21,8 +22,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from breather import __version__, batch, cache, dialogue, groups, progress, report, speech, stats, syllables, takes, tts
+# The modules that load numpy (dialogue, report, stats) are imported where they are used: a
+# render's own process and its sidecar hold none of it while sclang compiles its class library.
+from breather import __version__, batch, cache, groups, progress, speech, syllables, takes, tts
 from breather import keys as keyframes
+from breather.plotting import PLOT_MISSING, can_plot
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
     DEFAULT_RATE,
@@ -419,7 +423,7 @@ def _run_serve(args: argparse.Namespace) -> str:
     if renderer.start_error:
         log.warning("%s; groups get estimated durations", renderer.start_error)
     service.stop_on_signals()
-    threading.Thread(target=syllables.count_word, args=("warm",), daemon=True).start()  # load the dictionary now
+    threading.Thread(target=_warm_up, daemon=True).start()
     if args.parent_pid is not None:
         service.stop_when_parent_exits(args.parent_pid)
     try:
@@ -428,6 +432,13 @@ def _run_serve(args: argparse.Namespace) -> str:
         sys.stdout = open(os.devnull, "w")
     service.serve_forever()
     return ""
+
+
+def _warm_up() -> None:
+    """Load now what the first group needs: the pronouncing dictionary, and soundfile and numpy
+    (measure imports them where it uses them)."""
+    syllables.count_word("warm")
+    importlib.import_module("soundfile")
 
 
 def _run_render(args: argparse.Namespace) -> str:
@@ -455,6 +466,8 @@ def _run_dialogue(args: argparse.Namespace) -> str:
     """``render --dialogue``: every script is read and checked, then each rendered in a session of its own."""
     if args.stems:
         raise UsageError("--dialogue writes a stem per character; --stems is for takes of one text")
+    from breather import dialogue
+
     defaults = dialogue.Character("", args.preset, args.style, args.seed, settings=list(args.set))
     scripts = {}
     for name in args.files:
@@ -488,8 +501,8 @@ def _run_batch(args: argparse.Namespace) -> str:
         raise UsageError(str(error)) from None
     if not lines:
         raise UsageError(f"{args.lines} holds no lines")
-    if not args.no_plot and not report.can_plot():
-        raise UsageError(report.PLOT_MISSING, 1)
+    if not args.no_plot and not can_plot():
+        raise UsageError(PLOT_MISSING, 1)
     bar = progress.Progress.for_terminal(args.quiet, unit="lines")
     try:
         summary = batch.run(lines, Path(args.out), args.workers, plot=not args.no_plot, progress=bar,
@@ -625,6 +638,8 @@ def _run_keys(args: argparse.Namespace) -> str:
 
 def _files_and_stats(files: list[Path]) -> str:
     """The paths of a command's takes, one a line, then each take's statistics as plain lines."""
+    from breather import stats
+
     lines = [f"{path}\n" for path in files]
     suffix = "-stats.json"
     for path in files:

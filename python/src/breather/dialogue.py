@@ -48,6 +48,7 @@ import numpy as np
 import soundfile
 
 from breather import batch, report, takes, tts
+from breather.plotting import PLOT_MISSING, can_plot
 from breather.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE
 
@@ -190,8 +191,8 @@ def render(script: Script, name: str, out: Path, breath_sounds: Path | None = No
            progress: Progress | None = None) -> list[Path]:
     """Render `script` as one take into `out` (the module's words); returns the files'
     paths. Nothing is moved into `out` unless everything worked; TakeError says what failed."""
-    if plot and not report.can_plot():
-        raise takes.TakeError(report.PLOT_MISSING)
+    if plot and not can_plot():
+        raise takes.TakeError(PLOT_MISSING)
     takes.find_sc_dir()
     takes.check_output_dir(out)
     work = Path(tempfile.mkdtemp(dir=out, prefix=".breather-dialogue-"))

@@ -37,10 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from breather.protocol import State
-from breather.report import FRAME_COLUMNS
 
 FORMAT = "breather-keys"
 VERSION = 1
@@ -125,6 +122,8 @@ def read_recording(lines: Iterable[str], clock: str, path: str) -> dict[str, Tra
 
 def read_frames_csv(lines: list[str], name: str, path: str) -> dict[str, Track]:
     """The track of a take's ``NAME-frames.csv`` (FRAME_COLUMNS)."""
+    from breather.report import FRAME_COLUMNS  # here, not at the top: report loads numpy (see cli)
+
     rows = csv.reader(lines)
     head = next(rows, None)
     if head != FRAME_COLUMNS:
@@ -178,6 +177,8 @@ def read_take(path: Path, clock: str = "tag") -> dict[str, Track]:
 
 def resample(track: Track, origin: float, fps: float) -> list[dict[str, Any]]:
     """The keys of one track on the grid ``origin + k / fps``, within its frames."""
+    import numpy as np  # here, not at the top: cli imports this module for every command
+
     order = np.argsort(np.asarray(track.times), kind="stable")
     times = np.asarray(track.times)[order]
     values = np.asarray(track.values, dtype=float)[order]

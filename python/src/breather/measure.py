@@ -12,9 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import soundfile
-
 THRESHOLD_DB = -40.0
 
 
@@ -33,6 +30,11 @@ class Measurement:
 
 def measure(path: str | Path, threshold_db: float = THRESHOLD_DB) -> Measurement:
     """Measure a sound file; a file with no voiced sample has start = end = 0."""
+    # Imported here, not at the top: a render's sidecar holds no numpy while sclang compiles
+    # its class library (cli's _warm_up loads them ahead of the first group).
+    import numpy as np
+    import soundfile
+
     data, rate = soundfile.read(str(path), dtype="float32", always_2d=True)
     frames = data.shape[0]
     level = np.abs(data).max(axis=1) if frames else np.zeros(0, dtype=np.float32)

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import csv
 import gc
-import importlib.util
 import io
 import json
 import math
@@ -51,6 +50,7 @@ import numpy as np
 import soundfile
 
 from breather import stats
+from breather.plotting import PLOT_MISSING
 from breather.protocol import state_label
 
 # The columns of demo.scd's frames.tsv, as it writes them.
@@ -305,14 +305,6 @@ def frames_csv(frames: Iterable[Frame]) -> str:
     buf = io.StringIO()
     write_frames_csv(buf, frames)
     return buf.getvalue()
-
-
-PLOT_MISSING = "the take's plot needs matplotlib: install the plot extra (pip install 'breather[plot]')"
-
-
-def can_plot() -> bool:
-    """Whether matplotlib is installed, without importing it (that takes a while)."""
-    return importlib.util.find_spec("matplotlib") is not None
 
 
 def load_plotting() -> Any:

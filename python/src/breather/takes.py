@@ -28,7 +28,7 @@ from pathlib import Path
 
 import platformdirs
 
-from breather import report
+from breather.plotting import PLOT_MISSING, can_plot
 from breather.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 
@@ -252,6 +252,8 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
                "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
         run_with_sidecar("render.scd", env, work, port, limit=600 + sum(len(t) for _, t in texts) / 20,
                          sizes=[len(t.encode("utf-8")) for _, t in texts], plot=plot, progress=progress)
+        from breather import report  # only now (see _finish)
+
         try:
             finished = []
             for i, (name, text) in enumerate(texts):
@@ -281,6 +283,8 @@ def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, li
             if job == len(sizes) - 1:
                 stop_sidecar()
                 if plot:
+                    from breather import report
+
                     threading.Thread(target=report.load_plotting, daemon=True).start()
 
         return run_sclang(script, env, work, limit=limit, progress=progress, sizes=sizes, on_phase=nrt_begins)
@@ -288,6 +292,10 @@ def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, li
 
 def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) -> list[Path]:
     """The four files (and the stems) of the take BreatherRender wrote into `work`, beside it."""
+    # report (numpy, soundfile) is imported where it is used, once sclang has gone: the
+    # render's own process holds none of it while sclang compiles its class library.
+    from breather import report
+
     take = report.take_from_render(name, text, work, stems)
     files = report.write_take(work, take, sound=None if stems else work / "take.wav", plot_it=plot)
     if stems:
@@ -313,8 +321,8 @@ def finish_render(work: Path, name: str, out: Path, stems: bool = False) -> list
 
 
 def _check_plotting() -> None:
-    if not report.can_plot():
-        raise TakeError(report.PLOT_MISSING)
+    if not can_plot():
+        raise TakeError(PLOT_MISSING)
 
 
 def default_passage() -> Path:
@@ -361,6 +369,8 @@ def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED) -> 
                "BREATHER_SIDECAR_PORT": str(free_port()), "BREATHER_SEED": str(seed)}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
         output = run_sclang("demo.scd", env, work, limit=120 + len(text) * 0.3)
+        from breather import report  # see _finish
+
         try:
             take = report.take_from_demo(name, text, work)
             files = report.write_take(work, take, sound=work / "demo.wav")
