@@ -585,3 +585,31 @@ def test_prefetch_renders_the_next_groups_at_once_and_answers_the_same(sidecar_f
     # The same groups and files; not quite the same durations: espeak-ng's sound depends on what
     # its process said before (takes.PREFETCH_GROUPS).
     assert answers[True] == answers[False], "prefetching changes no group"
+
+
+def test_tts_after_stdin_starts_the_workers_only_when_stdin_closes(tmp_path):
+    """``serve --tts-after-stdin`` (a render's sidecar, while sclang compiles): it answers at
+    once, but its TTS worker (a process of its own) starts only once stdin is closed, and
+    a group asked for meanwhile waits for it."""
+    command = [*Sidecar(tmp_path / "cache").args, "--tts-workers", "1", "--tts-after-stdin"]
+    proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            text=True)
+    assert proc.stdin is not None and proc.stdout is not None
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+    try:
+        port = int(proc.stdout.readline().split("127.0.0.1:")[1].split()[0])
+        client = OscClient(port)
+        assert expect(Pong, client.request(Ping)).pid == proc.pid
+        assert expect(TextOk, client.load_text("t", b"Hello there.")).text_id == "t"
+        time.sleep(0.5)
+        assert children.read_text().split() == [], "no TTS worker yet"
+        asked = time.monotonic()
+        threading.Timer(0.5, proc.stdin.close).start()
+        reply = group_reply(client.group("t", 0))
+        assert reply.status == "ok", reply
+        assert time.monotonic() - asked >= 0.5, "the group waited for the worker"
+        assert children.read_text().split(), "the TTS worker runs"
+        client.close()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)

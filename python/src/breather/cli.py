@@ -155,6 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--prefetch", type=_lookahead, default=0, metavar="N",
                        help="with each group, render the next N on the TTS workers at once (faster, but the "
                             "sound then depends on timing: default 0)")
+    serve.add_argument("--tts-after-stdin", action="store_true",
+                       help="start the TTS workers (and load numpy and the dictionary) only once stdin is closed; "
+                            "requests wait for them meanwhile (breather render closes it when sclang has compiled "
+                            "its class library, so that the two do not make one peak of memory)")
     serve.add_argument("--inbox", default=None, metavar="DIR",
                        help="the private folder clients put texts into (default: the cache's inbox/)")
     serve.add_argument("--log-file", default=None, metavar="PATH",
@@ -301,13 +305,13 @@ def _cache_options(parser: argparse.ArgumentParser) -> None:
                         help="the TTS engine class (default pyttsx3 on espeak-ng)")
 
 
-def _renderer(args: argparse.Namespace, workers: int) -> speech.SpeechRenderer:
+def _renderer(args: argparse.Namespace, workers: int, start: bool = True) -> speech.SpeechRenderer:
     try:
         store = cache.RenderCache(args.cache, int(args.cache_max_mb * 1024 * 1024))
     except OSError as error:
         raise UsageError(f"cannot use cache directory {args.cache}: {error.strerror or error}") from None
     _load_engine(args.tts_engine)
-    pool = tts.TTSPool(workers, args.tts_engine, args.tts_timeout)
+    pool = tts.TTSPool(workers, args.tts_engine, args.tts_timeout, start=start)
     return speech.SpeechRenderer(store, pool)
 
 
@@ -396,7 +400,7 @@ def _run_measure(args: argparse.Namespace) -> str:
 
 def _run_serve(args: argparse.Namespace) -> str:
     close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
-    renderer = _renderer(args, workers=args.tts_workers)
+    renderer = _renderer(args, workers=args.tts_workers, start=not args.tts_after_stdin)
     inbox_dir = Path(args.inbox) if args.inbox else renderer.cache.directory / "inbox"
     try:
         inbox = Inbox(inbox_dir)
@@ -423,7 +427,10 @@ def _run_serve(args: argparse.Namespace) -> str:
     if renderer.start_error:
         log.warning("%s; groups get estimated durations", renderer.start_error)
     service.stop_on_signals()
-    threading.Thread(target=_warm_up, daemon=True).start()
+    if args.tts_after_stdin:
+        threading.Thread(target=_start_after_stdin, args=(renderer, log), daemon=True).start()
+    else:
+        threading.Thread(target=_warm_up, daemon=True).start()
     if args.parent_pid is not None:
         service.stop_when_parent_exits(args.parent_pid)
     try:
@@ -439,6 +446,15 @@ def _warm_up() -> None:
     (measure imports them where it uses them)."""
     syllables.count_word("warm")
     importlib.import_module("soundfile")
+
+
+def _start_after_stdin(renderer: speech.SpeechRenderer, log: logging.Logger) -> None:
+    """``serve --tts-after-stdin``: once stdin is closed, warm up and start the TTS workers."""
+    sys.stdin.buffer.read()
+    threading.Thread(target=_warm_up, daemon=True).start()
+    renderer.pool.start()
+    if renderer.start_error:
+        log.warning("%s; groups get estimated durations", renderer.start_error)
 
 
 def _run_render(args: argparse.Namespace) -> str:

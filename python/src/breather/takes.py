@@ -42,6 +42,11 @@ from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 PREFETCH_GROUPS = 0
 RENDER_TTS_WORKERS = 1
 
+# What sclang prints once it has compiled its class library. While it compiles, sclang holds
+# about 100 MiB more than it does after (Debian's Qt sclang: 200-220 MiB for half a second,
+# then 120), so a render's sidecar starts its TTS workers only when this line comes.
+_COMPILED = "compile done"
+
 # Qt's WebEngine, which sclang loads at start-up, starts two helper processes (about 90 MiB)
 # that a headless take never uses; in a single process it starts none.
 _HEADLESS_WEBENGINE = "--single-process"
@@ -128,11 +133,13 @@ def sclang_env(extra: dict[str, str]) -> dict[str, str]:
 
 
 def run_sclang(script: str, env: dict[str, str], work: Path, limit: float, progress: Progress | None = None,
-               sizes: list[int] | None = None, on_phase: Callable[[int], None] | None = None) -> str:
+               sizes: list[int] | None = None, on_phase: Callable[[int], None] | None = None,
+               on_compiled: Callable[[], None] | None = None) -> str:
     """Run a script of the quark's ``scripts`` folder; its output (stdout and stderr together).
     Its lines ``BREATHER-PROGRESS <job> <byte offset>`` (a group asked for, of the job-th text,
     whose byte sizes are `sizes`) move `progress`; ``BREATHER-PHASE <job> <words>`` (the job-th
-    text's NRT render begins: it has all its groups) names the phase and calls `on_phase(job)`."""
+    text's NRT render begins: it has all its groups) names the phase and calls `on_phase(job)`;
+    `on_compiled` is called when sclang has compiled its class library."""
     if shutil.which("sclang") is None:
         raise TakeError("sclang is not installed (make setup installs supercollider-language)")
     command = ["timeout", "--kill-after=5", str(int(limit)), *sclang_command(find_sc_dir() / "scripts" / script, work)]
@@ -151,6 +158,8 @@ def run_sclang(script: str, env: dict[str, str], work: Path, limit: float, progr
             assert proc.stdout is not None
             for line in proc.stdout:
                 lines.append(line)
+                if on_compiled is not None and line.startswith(_COMPILED):
+                    on_compiled()
                 if not line.startswith("BREATHER-"):
                     continue
                 if line.startswith("BREATHER-PROGRESS ") and progress is not None:
@@ -273,9 +282,9 @@ def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, li
                      plot: bool, progress: Progress | None = None) -> str:
     """Run an offline render's script (``run_sclang``) with a sidecar of its own on `port`, for
     texts of byte `sizes`; its output."""
-    # While sclang runs: the sidecar starts (the two take about as long), and the
-    # plotting library loads (it takes as long as the plot).
-    with own_sidecar(port) as stop_sidecar:
+    # While sclang starts, so does the sidecar (the two take about as long), all but its TTS
+    # workers, which start once sclang has compiled its class library (_COMPILED).
+    with own_sidecar(port) as (start_tts, stop_sidecar):
         def nrt_begins(job: int) -> None:
             # The last text has all its groups, and the cache keeps their files without
             # the sidecar: it stops, its memory freed for the NRT render, and the plotting
@@ -287,7 +296,8 @@ def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, li
 
                     threading.Thread(target=report.load_plotting, daemon=True).start()
 
-        return run_sclang(script, env, work, limit=limit, progress=progress, sizes=sizes, on_phase=nrt_begins)
+        return run_sclang(script, env, work, limit=limit, progress=progress, sizes=sizes, on_phase=nrt_begins,
+                          on_compiled=start_tts)
 
 
 def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) -> list[Path]:
@@ -332,26 +342,32 @@ def default_passage() -> Path:
 
 
 @contextlib.contextmanager
-def own_sidecar(port: int) -> Iterator[Callable[[], None]]:
-    """A sidecar of this run's own, stopped by its handle afterwards (or before, by the function
-    it yields), on RENDER_TTS_WORKERS, each group request rendering the next PREFETCH_GROUPS at once."""
+def own_sidecar(port: int) -> Iterator[tuple[Callable[[], None], Callable[[], None]]]:
+    """A sidecar of this run's own, on RENDER_TTS_WORKERS, each group request rendering the next
+    PREFETCH_GROUPS at once. It yields two functions: the first lets it start its TTS workers
+    (it waits for that, ``serve --tts-after-stdin``), the second stops it before its handle does."""
     proc = subprocess.Popen([sys.executable, "-m", "breather", "serve", "--port", str(port),
                              "--parent-pid", str(os.getpid()), "--prefetch", str(PREFETCH_GROUPS),
-                             "--tts-workers", str(RENDER_TTS_WORKERS)],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             "--tts-workers", str(RENDER_TTS_WORKERS), "--tts-after-stdin"],
+                            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    stdin = proc.stdin
+    assert stdin is not None
+
+    def start_tts() -> None:
+        stdin.close()
 
     def stop() -> None:
-        if proc.poll() is not None:
-            return
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        stdin.close()  # only now: closed before, it would start the TTS workers of a sidecar that stops
 
     try:
-        yield stop
+        yield start_tts, stop
     finally:
         stop()
 

@@ -291,9 +291,11 @@ class TTSWorker:
 
 
 class TTSPool:
-    """A few workers; a worker that fails or hangs is replaced by a new one."""
+    """A few workers; a worker that fails or hangs is replaced by a new one. ``start=False``:
+    none until ``start`` (a render waits for one meanwhile, up to its time limit)."""
 
-    def __init__(self, size: int = 2, engine_spec: str = DEFAULT_ENGINE, timeout: float = DEFAULT_TIMEOUT):
+    def __init__(self, size: int = 2, engine_spec: str = DEFAULT_ENGINE, timeout: float = DEFAULT_TIMEOUT,
+                 start: bool = True):
         self.size = size
         self.engine_spec = engine_spec
         self.timeout = timeout
@@ -303,7 +305,12 @@ class TTSPool:
         self._last_failed_start = 0.0
         self.start_error: str | None = None
         self.voices: list[Voice] = []
-        starters = [threading.Thread(target=self._add_worker, daemon=True) for _ in range(size)]
+        if start:
+            self.start()
+
+    def start(self) -> None:
+        """Start the workers, all at once, and wait until each has started or failed."""
+        starters = [threading.Thread(target=self._add_worker, daemon=True) for _ in range(self.size)]
         for t in starters:
             t.start()
         for t in starters:
