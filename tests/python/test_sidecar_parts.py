@@ -331,3 +331,17 @@ def test_real_tts_renders_are_measured(tmp_path):
     assert empty.status == "empty" and empty.path == ""
     # The estimate used when TTS fails is near what espeak-ng really takes.
     assert long.speech_end - long.speech_start == pytest.approx(estimate_duration(15), rel=0.35)
+
+
+def test_the_engine_writes_the_bytes_soundfile_would(tmp_path):
+    """16-bit mono WAV at SAMPLE_RATE, byte for byte as soundfile writes the same samples (it
+    did until the worker wrote them with the standard library's wave): cached files and the
+    renders made from them stay the same."""
+    from breather.tts import SAMPLE_RATE, Pyttsx3Engine
+
+    path, again = tmp_path / "hello.wav", tmp_path / "again.wav"
+    Pyttsx3Engine().render("Hello there, this is a test.", str(path), 175, 1.0, "")
+    samples, rate = soundfile.read(str(path), dtype="int16")
+    assert rate == SAMPLE_RATE and samples.ndim == 1 and samples.size > 0
+    soundfile.write(str(again), samples, SAMPLE_RATE, subtype="PCM_16", format="WAV")
+    assert path.read_bytes() == again.read_bytes()

@@ -37,7 +37,7 @@ from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 # said before it; with renders ahead on several TTS workers which worker says what depends on
 # timing, and a render with a cold cache would no longer be the same, byte for byte, as another.
 # Asked one after another, the groups go to one TTS worker, in a fixed order: a second would
-# only sit idle (about 38 MiB of the render's peak). TTS is not what an offline render waits
+# only sit idle (about 25 MiB of the render's peak). TTS is not what an offline render waits
 # for: 2 s of espeak-ng for 20 minutes of speech.
 PREFETCH_GROUPS = 0
 RENDER_TTS_WORKERS = 1

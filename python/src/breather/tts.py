@@ -26,6 +26,7 @@ import multiprocessing.connection
 import queue
 import threading
 import time
+import wave
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,6 +35,8 @@ from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
 DEFAULT_ENGINE = "breather.tts:Pyttsx3Engine"
 # espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV the engine writes has this rate.
 SAMPLE_RATE = 22050
+# Its samples are 16-bit (mono): two bytes each.
+SAMPLE_BYTES = 2
 RATE_RANGE = (80.0, 450.0)  # what espeak-ng accepts
 DEFAULT_TIMEOUT = 5.0
 RESTART_BACKOFF = 5.0  # seconds between tries to start an engine that failed to start
@@ -162,7 +165,7 @@ class Pyttsx3Engine:
     def _collect(self, wav: Any, count: int, events: Any) -> int:
         """espeak-ng's callback, on its own thread: keep the samples, note the end."""
         if count > 0:
-            self._chunks.append(ctypes.string_at(wav, count * 2))
+            self._chunks.append(ctypes.string_at(wav, count * SAMPLE_BYTES))
         i = 0
         while events[i].type != self._espeak.EVENT_LIST_TERMINATED:
             if events[i].type == self._espeak.EVENT_MSG_TERMINATED:
@@ -174,9 +177,6 @@ class Pyttsx3Engine:
         return list(self._voices)
 
     def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None:
-        import numpy as np
-        import soundfile
-
         self._driver.setProperty("voice", voice or self._default_voice)
         self._driver.setProperty("rate", int(round(rate)))
         self._driver.setProperty("volume", volume)
@@ -189,8 +189,13 @@ class Pyttsx3Engine:
         # too, but it polls every 20 ms, which is most of a render's time.)
         if not self._done.wait(60):
             raise TTSError("espeak-ng did not finish the text")
-        samples = np.frombuffer(b"".join(self._chunks), dtype=np.int16)
-        soundfile.write(path, samples, SAMPLE_RATE, subtype="PCM_16", format="WAV")
+        # The standard library's wave writes the bytes that soundfile would, and loads no numpy
+        # into the worker (about 15 MiB of a render's memory).
+        with wave.open(path, "wb") as out:
+            out.setnchannels(1)
+            out.setsampwidth(SAMPLE_BYTES)
+            out.setframerate(SAMPLE_RATE)
+            out.writeframes(b"".join(self._chunks))
 
 
 def engine_version() -> str:
