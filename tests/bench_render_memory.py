@@ -7,6 +7,18 @@ process tree (`breather render`, sclang, scsynth in NRT mode, the sidecar and it
 workers), as the sum of RSS and the sum of PSS (shared pages divided among the processes).
 The goal: flat, whatever the length, and at most 300 MB.
 Run: .venv/bin/python tests/bench_render_memory.py [MINUTES ...] [--no-plot]
+
+Measured 2026-12-15 on 2 cores (Debian's Qt sclang 3.13), peak RSS (PSS) for 1, 10, 60 min:
+before: 318 (279), 333 (294), 316 (278) MiB; after: 270 (251), 256 (238), 269 (251) MiB.
+The peak, whatever the length, is sclang compiling its class library: 210-222 MiB for
+about 0.1 s (its method table), then 120. Before, the sidecar started its TTS worker then
+(48 MiB render process, 48 MiB sidecar, 12 MiB multiprocessing's resource tracker, the
+worker); now the render's process and the sidecar hold no numpy then (29 MiB each) and the
+worker starts on sclang's "compile done". After the compile: asking for the groups, 247-254
+MiB for 1-60 min (sclang 120, sidecar 58-63, worker 25, tracker 12, render 29); the NRT
+render, 210-243 MiB (sclang 122-137, scsynth 23-29, the render's process 62-74 with
+matplotlib loading); writing the take, the render's process alone (at most 143 MiB).
+Sampled every 20 ms (this benchmark samples every 50 ms and may miss part of the 0.1 s).
 """
 
 from __future__ import annotations
