@@ -6,6 +6,12 @@ with 1, 2 and N (the cores) local workers, and, with --dask, on a Dask LocalClus
 worker processes. Prints lines per second and the scaling efficiency (the speed-up over
 1 worker, divided by the workers).
 Run: .venv/bin/python tests/bench_batch.py [LINES] [--dask]
+
+Measured 2026-12-15, 1,000 lines, on a machine of 2 cores (so N is 2, and only 1 and 2
+workers run), the sidecar's TTS worker starting after sclang's compile: 1 worker 330.6 s,
+3.02 lines/s; 2 workers 279.0 s, 3.58 lines/s, efficiency 59%; a Dask LocalCluster of 2
+worker processes 307.7 s, 3.25 lines/s, efficiency 54%. Two sessions at once share the 2
+cores (each is sclang, scsynth in NRT, a sidecar and the report).
 """
 
 from __future__ import annotations
