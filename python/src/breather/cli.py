@@ -11,6 +11,7 @@ Ctrl-C one line and status 130.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import os
@@ -21,8 +22,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from breather import __version__, batch, cache, dialogue, groups, progress, report, speech, stats, syllables, takes, tts
+# The modules that load numpy (dialogue, report, stats) are imported where they are used: a
+# render's own process and its sidecar hold none of it while sclang compiles its class library.
+from breather import __version__, batch, cache, groups, progress, speech, syllables, takes, tts
 from breather import keys as keyframes
+from breather.plotting import PLOT_MISSING, can_plot
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
     DEFAULT_RATE,
@@ -151,6 +155,10 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--prefetch", type=_lookahead, default=0, metavar="N",
                        help="with each group, render the next N on the TTS workers at once (faster, but the "
                             "sound then depends on timing: default 0)")
+    serve.add_argument("--tts-after-stdin", action="store_true",
+                       help="start the TTS workers (and load numpy and the dictionary) only once stdin is closed; "
+                            "requests wait for them meanwhile (breather render closes it when sclang has compiled "
+                            "its class library, so that the two do not make one peak of memory)")
     serve.add_argument("--inbox", default=None, metavar="DIR",
                        help="the private folder clients put texts into (default: the cache's inbox/)")
     serve.add_argument("--log-file", default=None, metavar="PATH",
@@ -297,13 +305,13 @@ def _cache_options(parser: argparse.ArgumentParser) -> None:
                         help="the TTS engine class (default pyttsx3 on espeak-ng)")
 
 
-def _renderer(args: argparse.Namespace, workers: int) -> speech.SpeechRenderer:
+def _renderer(args: argparse.Namespace, workers: int, start: bool = True) -> speech.SpeechRenderer:
     try:
         store = cache.RenderCache(args.cache, int(args.cache_max_mb * 1024 * 1024))
     except OSError as error:
         raise UsageError(f"cannot use cache directory {args.cache}: {error.strerror or error}") from None
     _load_engine(args.tts_engine)
-    pool = tts.TTSPool(workers, args.tts_engine, args.tts_timeout)
+    pool = tts.TTSPool(workers, args.tts_engine, args.tts_timeout, start=start)
     return speech.SpeechRenderer(store, pool)
 
 
@@ -392,7 +400,7 @@ def _run_measure(args: argparse.Namespace) -> str:
 
 def _run_serve(args: argparse.Namespace) -> str:
     close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
-    renderer = _renderer(args, workers=args.tts_workers)
+    renderer = _renderer(args, workers=args.tts_workers, start=not args.tts_after_stdin)
     inbox_dir = Path(args.inbox) if args.inbox else renderer.cache.directory / "inbox"
     try:
         inbox = Inbox(inbox_dir)
@@ -419,7 +427,10 @@ def _run_serve(args: argparse.Namespace) -> str:
     if renderer.start_error:
         log.warning("%s; groups get estimated durations", renderer.start_error)
     service.stop_on_signals()
-    threading.Thread(target=syllables.count_word, args=("warm",), daemon=True).start()  # load the dictionary now
+    if args.tts_after_stdin:
+        threading.Thread(target=_start_after_stdin, args=(renderer, log), daemon=True).start()
+    else:
+        threading.Thread(target=_warm_up, daemon=True).start()
     if args.parent_pid is not None:
         service.stop_when_parent_exits(args.parent_pid)
     try:
@@ -428,6 +439,22 @@ def _run_serve(args: argparse.Namespace) -> str:
         sys.stdout = open(os.devnull, "w")
     service.serve_forever()
     return ""
+
+
+def _warm_up() -> None:
+    """Load now what the first group needs: the pronouncing dictionary, and soundfile and numpy
+    (measure imports them where it uses them)."""
+    syllables.count_word("warm")
+    importlib.import_module("soundfile")
+
+
+def _start_after_stdin(renderer: speech.SpeechRenderer, log: logging.Logger) -> None:
+    """``serve --tts-after-stdin``: once stdin is closed, warm up and start the TTS workers."""
+    sys.stdin.buffer.read()
+    threading.Thread(target=_warm_up, daemon=True).start()
+    renderer.pool.start()
+    if renderer.start_error:
+        log.warning("%s; groups get estimated durations", renderer.start_error)
 
 
 def _run_render(args: argparse.Namespace) -> str:
@@ -455,6 +482,8 @@ def _run_dialogue(args: argparse.Namespace) -> str:
     """``render --dialogue``: every script is read and checked, then each rendered in a session of its own."""
     if args.stems:
         raise UsageError("--dialogue writes a stem per character; --stems is for takes of one text")
+    from breather import dialogue
+
     defaults = dialogue.Character("", args.preset, args.style, args.seed, settings=list(args.set))
     scripts = {}
     for name in args.files:
@@ -488,8 +517,8 @@ def _run_batch(args: argparse.Namespace) -> str:
         raise UsageError(str(error)) from None
     if not lines:
         raise UsageError(f"{args.lines} holds no lines")
-    if not args.no_plot and not report.can_plot():
-        raise UsageError(report.PLOT_MISSING, 1)
+    if not args.no_plot and not can_plot():
+        raise UsageError(PLOT_MISSING, 1)
     bar = progress.Progress.for_terminal(args.quiet, unit="lines")
     try:
         summary = batch.run(lines, Path(args.out), args.workers, plot=not args.no_plot, progress=bar,
@@ -625,6 +654,8 @@ def _run_keys(args: argparse.Namespace) -> str:
 
 def _files_and_stats(files: list[Path]) -> str:
     """The paths of a command's takes, one a line, then each take's statistics as plain lines."""
+    from breather import stats
+
     lines = [f"{path}\n" for path in files]
     suffix = "-stats.json"
     for path in files:
