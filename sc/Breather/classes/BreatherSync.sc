@@ -41,7 +41,7 @@ BreatherSync {
 	*info { |buffers, limit = 10|
 		var waiting = buffers.asArray.as(IdentitySet), deadline = Main.elapsedTime + limit, resent;
 		if(waiting.isEmpty) { ^true };
-		if(this.wait(waiting.choose.server, limit).not) { ^false };
+		if(this.wait(buffers.asArray.first.server, limit).not) { ^false };
 		while { waiting.notEmpty and: { Main.elapsedTime < deadline } } {
 			waiting.copy.do { |buf| buf.updateInfo({ waiting.remove(buf) }) };
 			resent = Main.elapsedTime + retry;
