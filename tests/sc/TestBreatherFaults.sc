@@ -147,7 +147,7 @@ TestBreatherFaults : BreatherTest {
 	}
 
 	test_stopFadesInsteadOfClicking {
-		var b = this.character(server, \stopper, port), cond = CondVar.new, buf, recorder, data, end, tail, fading, playing;
+		var b = this.character(server, \stopper, port), cond = CondVar.new, buf, recorder, data, end, peak, playing, worst;
 		var fade = (BreathPlanner.stopFade * server.sampleRate).asInteger;
 		if(b.isNil) { ^this };
 		buf = Buffer.alloc(server, 48000 * 6, 1);
@@ -166,18 +166,17 @@ TestBreatherFaults : BreatherTest {
 		buf.free;
 		if(data.isNil) { ^this.failed(thisMethod, "the recording did not come back") };
 		end = data.size - 1 - data.reverse.detectIndex { |x| x.abs > 1e-5 };
-		// A fade ends near zero; a cut ends at whatever level the speech had. The last quarter
-		// millisecond (the last 2.5% of a linear fade) against the fade's second half: a cut
-		// leaves the two alike, a fade a twentieth, or less than a quarter where the speech
-		// itself grows tenfold in those 5 ms (against the whole fade, a syllable's onset there
-		// made a fade look like a cut).
+		// The players fade linearly (Env.cutoff) over `fade` samples, so k samples before the
+		// end no sample can be louder than k / fade of the loudest the take was before: however
+		// the speech itself moves in those 10 ms, a fade keeps under that line and a cut, at
+		// whatever level the speech had, does not. The last quarter millisecond is checked.
+		peak = data[0 .. end - fade].abs.maxItem;
 		playing = data[end - fade .. end].abs.maxItem;
-		fading = data[end - (fade div: 2) .. end - 12].abs.maxItem;
-		tail = data[end - 12 .. end].abs.maxItem;
-		"stop: level % as the fade began, % in its second half, % in its last quarter millisecond".format(
-			playing.round(0.0001), fading.round(0.0001), tail.round(0.0001)).postln;
+		worst = (0 .. 11).collect { |k| data[end - k].abs / ((k + 2) / fade * peak) }.maxItem;
+		"stop: level % as the fade began (peak %), its last quarter millisecond at % of a linear fade's bound".format(
+			playing.round(0.0001), peak.round(0.0001), worst.round(0.001)).postln;
 		this.assert(playing > 0.005, "speech was playing when it stopped (%)".format(playing));
-		this.assert(tail < (0.25 * fading), "the sound fades out instead of dropping to zero");
+		this.assert(worst <= 1, "the sound fades out instead of dropping to zero (% of the bound)".format(worst.round(0.001)));
 	}
 
 	test_aLiveCharacterTakesAPreset {
