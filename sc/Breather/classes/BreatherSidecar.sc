@@ -32,6 +32,7 @@ BreatherSidecar {
 	// A process stopped here that has not exited yet, and since when: until it exits, a pong
 	// from it would be taken for a living sidecar's (a character freed, another made at once).
 	var dying, dyingSince;
+	// How long a start waits for that process to exit, and how often it looks.
 	classvar <dyingLimit = 2, <dyingPoll = 0.02;
 	var <>pingInterval = 1, <>missesBeforeRestart = 2;
 	// Seconds from each request to its reply, the latest `keptReplyTimes` for each address:

@@ -22,15 +22,13 @@ BreatherSync {
 
 	// True once the server has answered, false after `limit` seconds without an answer.
 	*wait { |server, limit = 10|
-		var ids = Set.new, answered = false, deadline = Main.elapsedTime + limit, id, resent, func;
+		var ids = Set.new, answered = false, func;
 		func = OSCFunc({ |msg| if(ids.includes(msg[1])) { answered = true } }, '/synced', server.addr);
-		while { answered.not and: { Main.elapsedTime < deadline } } {
-			id = UniqueID.next;
+		this.prAsk(limit, {
+			var id = UniqueID.next;
 			ids.add(id);
 			server.sendMsg(\sync, id);
-			resent = Main.elapsedTime + retry;
-			while { answered.not and: { Main.elapsedTime < resent.min(deadline) } } { poll.wait };
-		};
+		}, { answered });
 		func.free;
 		^answered
 	}
@@ -39,14 +37,20 @@ BreatherSync {
 	// one server) holds, their numFrames and so on then set, after everything sent to it
 	// before (a read, say) is done; false after `limit` seconds.
 	*info { |buffers, limit = 10|
-		var waiting = buffers.asArray.as(IdentitySet), deadline = Main.elapsedTime + limit, resent;
+		var waiting = buffers.asArray.as(IdentitySet);
 		if(waiting.isEmpty) { ^true };
 		if(this.wait(buffers.asArray.first.server, limit).not) { ^false };
-		while { waiting.notEmpty and: { Main.elapsedTime < deadline } } {
-			waiting.copy.do { |buf| buf.updateInfo({ waiting.remove(buf) }) };
-			resent = Main.elapsedTime + retry;
-			while { waiting.notEmpty and: { Main.elapsedTime < resent.min(deadline) } } { poll.wait };
-		};
+		this.prAsk(limit, { waiting.copy.do { |buf| buf.updateInfo({ waiting.remove(buf) }) } }, { waiting.isEmpty });
 		^waiting.isEmpty
+	}
+
+	// `ask`, and again every `retry` seconds, until `done` or `limit` seconds have gone.
+	*prAsk { |limit, ask, done|
+		var deadline = Main.elapsedTime + limit, resent;
+		while { done.value.not and: { Main.elapsedTime < deadline } } {
+			ask.value;
+			resent = Main.elapsedTime + retry;
+			while { done.value.not and: { Main.elapsedTime < resent.min(deadline) } } { poll.wait };
+		};
 	}
 }
