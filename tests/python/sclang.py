@@ -111,6 +111,17 @@ def mirror_take(text: str, timeout: float = 150, clients: tuple[str, ...] = ("br
     owner = {sock.fileno(): spec for sock, spec in zip(sockets, clients, strict=True)}
     watched = sockets + ([tapper] if tapper else [])
     stamped = {sock.fileno(): _stamp_arrivals(sock) for sock in watched}
+    def take(sock: socket.socket) -> None:
+        data, arrived = _receive(sock, stamped[sock.fileno()])
+        for tag, m in timed_messages(data):
+            if sock is tapper:
+                if m.address == "/breather/frame":
+                    run.tapped.append(Received(arrived, tag, m.address, list(m.params)))
+            elif m.address.endswith("/handshake/reply"):
+                run.handshake = list(m.params)
+            else:
+                run.received[owner[sock.fileno()]].append(Received(arrived, tag, m.address, list(m.params)))
+
     deadline = time.monotonic() + timeout
     while proc.poll() is None and time.monotonic() < deadline:
         announced = [line for line in lines if "E2E LANGPORT" in line]
@@ -123,18 +134,14 @@ def mirror_take(text: str, timeout: float = 150, clients: tuple[str, ...] = ("br
             asked = True
         ready, _, _ = select.select(watched, [], [], 0.2)
         for sock in ready:
-            data, arrived = _receive(sock, stamped[sock.fileno()])
-            for tag, m in timed_messages(data):
-                if sock is tapper:
-                    if m.address == "/breather/frame":
-                        run.tapped.append(Received(arrived, tag, m.address, list(m.params)))
-                elif m.address.endswith("/handshake/reply"):
-                    run.handshake = list(m.params)
-                else:
-                    run.received[owner[sock.fileno()]].append(Received(arrived, tag, m.address, list(m.params)))
+            take(sock)
     if proc.poll() is None:
         proc.kill()
     proc.wait()
+    # sclang has gone: what it sent last is still queued in the sockets, and each client must get all of it.
+    for sock in watched:
+        while select.select([sock], [], [], 0)[0]:
+            take(sock)
     reader.join(5)
     for sock in watched:
         sock.close()
