@@ -24,12 +24,25 @@ def write_demo_work(work, frames=FRAMES_TSV):
     (work / "timeline.tsv").write_text(TIMELINE)
 
 
-def write_render_work(work, info="frameRate\t30\nsampleRate\t48000\n", seconds=1.0, rate=48000):
-    soundfile.write(str(work / "take.wav"), np.zeros((int(rate * seconds), 2)), rate, subtype="PCM_16")
+def render_frames(seconds: float) -> np.ndarray:
     values = np.zeros((int(30 * seconds) + 5, 7), dtype=np.float32)
     values[:, 0] = np.arange(values.shape[0]) / 100  # lung
     values[:, 6] = 1  # inspiration
-    soundfile.write(str(work / "frames.wav"), values, 48000, subtype="FLOAT")
+    return values
+
+
+def write_render_work(work, info="frameRate\t30\nsampleRate\t48000\n", seconds=1.0, rate=48000):
+    soundfile.write(str(work / "take.wav"), np.zeros((int(rate * seconds), 2)), rate, subtype="PCM_16")
+    values = render_frames(seconds)
+    # As BreatherFrameFiles writes them: chunks of frames, each interleaved in one channel (here
+    # two full chunks and a last one partly filled, its rest zeros).
+    chunk = len(values) // 2 - 1
+    (work / "frames").mkdir()
+    for k in range(3):
+        part = np.zeros((chunk, 7), dtype=np.float32)
+        piece = values[k * chunk:(k + 1) * chunk]
+        part[:len(piece)] = piece
+        soundfile.write(str(work / "frames" / f"{k:04d}.wav"), part.reshape(-1), 48000, subtype="FLOAT")
     (work / "timeline.tsv").write_text(TIMELINE)
     if info is not None:
         (work / "info.tsv").write_text(info)
@@ -107,8 +120,7 @@ def test_a_long_take_is_read_in_blocks_and_plotted_as_an_overview_and_pages(tmp_
     assert list(take.frames)[1234] == take.frames[1234] == take.frames[1234:1235][0]
     whole, _ = soundfile.read(str(tmp_path / "take.wav"), dtype="float32", always_2d=True)
     assert stats.take_stats(take.breaths, take.audio, 8000) == stats.take_stats(take.breaths, whole, 8000)
-    expected_csv = report.frames_csv(report.frames_from_buffer(
-        soundfile.read(str(tmp_path / "frames.wav"), dtype="float32", always_2d=True)[0], seconds, 30))
+    expected_csv = report.frames_csv(report.frames_from_buffer(render_frames(seconds), seconds, 30))
     out = tmp_path / "out"
     out.mkdir()
     paths = report.write_take(out, take)

@@ -240,7 +240,7 @@ def _finish(work: Path, script: Script, name: str, plot: bool) -> list[Path]:
     for c, stem in zip(names, stems, strict=True):
         folder = work / c
         audio = report.Sound(path=stem, channels=2)
-        frames = report.FramesFile(folder / "frames.wav", audio.seconds, report.frame_rate(folder / "info.tsv"))
+        frames = report.FramesFile(folder / "frames", audio.seconds, report.frame_rate(folder / "info.tsv"))
         groups = report.breaths(script.text_of(c), report.read_timeline(folder / "timeline.tsv"))
         own = [i for i, turn in enumerate(script.turns) if turn.name == c]
         starts = np.cumsum([0] + [len(script.turns[i].text) + 1 for i in own])  # where each turn begins in the text

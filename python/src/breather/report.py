@@ -14,8 +14,8 @@ SuperCollider writes numbers only, in full precision, and this module does the r
 ``timeline.tsv`` (byte offsets and times of the breath groups), the sound, and the frames.
 In real time (``demo.scd``) the frames are ``frames.tsv``, one row per mirrored frame with
 the header ``frame time lung thorax abdomen neck nostril mouth state`` (tab-separated; the
-state is its numeric code). Offline (``BreatherRender``) they are ``frames.wav``, one sample
-of seven control values per frame, at the frame rate that ``info.tsv`` gives (lines of
+state is its numeric code). Offline (``BreatherRender``) they are the folder ``frames``, WAVs
+of the seven control values of each frame, at the frame rate that ``info.tsv`` gives (lines of
 ``key<TAB>value``: ``frameRate``, ``sampleRate``). Both become NAME-frames.csv through one
 function, ``frames_csv``, with fixed precision, so the same take gives the same files, byte
 for byte, and a live take's frames look like an offline one's.
@@ -51,7 +51,7 @@ import soundfile
 
 from breather import stats
 from breather.plotting import PLOT_MISSING
-from breather.protocol import state_label
+from breather.protocol import MIRROR_VALUES, state_label
 
 # The columns of demo.scd's frames.tsv, as it writes them.
 FRAMES_TSV_COLUMNS = ["frame", "time", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state"]
@@ -78,6 +78,7 @@ FRAME_COLUMNS = list(Frame._fields)
 BLOCK_FRAMES = 1 << 18
 # Control frames made into Frames at a time (as Python objects, about 4 MB).
 FRAME_BLOCK = 1 << 14
+FRAME_VALUES = len(MIRROR_VALUES)  # lung, thorax, abdomen, neck, nostril, mouth, state
 # The columns of minimum and maximum a plot's waveform (and, past twice as many frames, its
 # control signals) is drawn from: as a plot of every sample looks, at a bounded cost.
 PLOT_COLUMNS = 4000
@@ -143,16 +144,22 @@ class Sound:
 
 
 class FramesFile(Sequence[Frame]):
-    """The frames of an offline render, read from its frames.wav (seven control values per
-    frame, ``rate`` a second) a block at a time: a sequence that holds none of them."""
+    """The frames of an offline render, ``rate`` a second, read from its folder ``frames``
+    (BreatherFrameFiles: WAVs of one float channel, 0000.wav, 0001.wav..., each a chunk of
+    frames, a frame's FRAME_VALUES control values one after another) a block at a time: a
+    sequence that holds none of them."""
 
     def __init__(self, path: Path, duration: float, rate: float):
         self.path, self.rate = path, rate
+        self._files = sorted(path.glob("*.wav"))
+        if not self._files:
+            raise ReportError(f"cannot read {path}: no frame files")
         try:
-            frames = int(soundfile.info(str(path)).frames)
+            sizes = [int(soundfile.info(str(f)).frames) // FRAME_VALUES for f in self._files]
         except (OSError, RuntimeError) as error:
             raise ReportError(f"cannot read {path}: {error}") from None
-        self._count = min(frames, int(duration * rate))
+        self._starts = np.cumsum([0] + sizes).tolist()  # each file's first frame
+        self._count = min(self._starts[-1], int(duration * rate))
 
     def __len__(self) -> int:
         return self._count
@@ -176,17 +183,25 @@ class FramesFile(Sequence[Frame]):
         return self._read(0, self._count)
 
     def _read(self, start: int, stop: int) -> Iterator[Frame]:
-        if stop <= start:
-            return
-        with soundfile.SoundFile(str(self.path)) as f:
-            f.seek(start)
-            k = start
-            while k < stop:
-                block = f.read(min(FRAME_BLOCK, stop - k), dtype="float32", always_2d=True)
-                if not len(block):
-                    return
-                yield from _frames(block, k, self.rate)
-                k += len(block)
+        for k, block in self.blocks(start, stop, FRAME_BLOCK):
+            yield from _frames(block, k, self.rate)
+
+    def blocks(self, start: int, stop: int, size: int) -> Iterator[tuple[int, np.ndarray]]:
+        """The values of frames `start` to `stop` (frames x FRAME_VALUES), at most `size` frames a
+        block, each with the number of its first frame."""
+        for path, first, end in zip(self._files, self._starts, self._starts[1:], strict=False):
+            k, last = max(start, first), min(stop, end)
+            if k >= last:
+                continue
+            with soundfile.SoundFile(str(path)) as f:
+                f.seek((k - first) * FRAME_VALUES)
+                while k < last:
+                    count = min(size, last - k)
+                    block = f.read(count * FRAME_VALUES, dtype="float32")
+                    if len(block) < count * FRAME_VALUES:
+                        raise ReportError(f"{path} ends before its frame {count + k - first}")
+                    yield k, block.reshape(count, FRAME_VALUES)
+                    k += count
 
 
 def _frames(values: np.ndarray, first: int, rate: float) -> Iterator[Frame]:
@@ -360,15 +375,8 @@ def _signal_blocks(frames: Sequence[Frame], t0: float, t1: float) -> Iterator[tu
         last = len(frames) if t1 == math.inf else min(len(frames), math.ceil(t1 * frames.rate - 1e-9))
         if last <= first:
             return
-        with soundfile.SoundFile(str(frames.path)) as f:
-            f.seek(first)
-            k = first
-            while k < last:
-                block = f.read(min(BLOCK_FRAMES, last - k), dtype="float32", always_2d=True)
-                if not len(block):
-                    return
-                yield (np.arange(k, k + len(block)) / frames.rate, block[:, :4].astype(np.float64))
-                k += len(block)
+        for k, block in frames.blocks(first, last, BLOCK_FRAMES):
+            yield (np.arange(k, k + len(block)) / frames.rate, block[:, :4].astype(np.float64))
         return
     chosen = [f for f in frames if t0 <= f.time < t1]
     if chosen:
@@ -516,10 +524,10 @@ def write_take(out: Path, take: Take, sound: Path | None = None, plot_it: bool =
 
 
 def take_from_render(name: str, text: str, work: Path, stems: bool) -> Take:
-    """A take from what BreatherRender wrote into `work`: the sound, frames.wav at the frame
+    """A take from what BreatherRender wrote into `work`: the sound, the frames at the frame
     rate of info.tsv, timeline.tsv. The sound and the frames stay in their files."""
     audio = Sound(path=work / ("stems.wav" if stems else "take.wav"), channels=2)
-    frames = FramesFile(work / "frames.wav", audio.seconds, frame_rate(work / "info.tsv"))
+    frames = FramesFile(work / "frames", audio.seconds, frame_rate(work / "info.tsv"))
     return Take(name, audio, frames, breaths(text, read_timeline(work / "timeline.tsv")))
 
 

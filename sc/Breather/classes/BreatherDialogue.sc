@@ -62,7 +62,7 @@ BreatherDialogue {
 
 	characterDir { |name| ^dir +/+ name }
 
-	framesPath { |name| ^this.characterDir(name) +/+ "frames.wav" }
+	framesPath { |name| ^this.characterDir(name) +/+ "frames" }
 
 	// Call from a Routine. Returns nil when the stems, frames and timelines are written, or a
 	// message saying what went wrong (`failedToWrite`: the disk).
@@ -95,40 +95,46 @@ BreatherDialogue {
 	}
 
 	prRender {
-		var groups = renders.sum { |render| render.timeline.size };
+		var groups = renders.sum { |render| render.timeline.size.clip(1, BreatherRender.speechBuffers) };
 		var takes = names.sum { |name| var sounds = this.prSounds(name); sounds.nose.size + sounds.mouth.size };
 		var nrt = BreatherRender.nrtServer(2 * names.size, groups + takes), why;
-		why = try { this.prRecord(nrt) } { |error|
-			failedToWrite = true;
-			"the render failed (is the disk full?): %".format(error.errorString.replace("ERROR: ", ""))
+		var stream = BreatherNRTStream(dir, this.stemsPath, nrt.options, BreatherRender.sampleRate, "float");
+		why = renders.collect(_.missingFile).detect(_.notNil) ?? { stream.start };
+		if(why.isNil) {
+			why = try { this.prRecord(nrt, stream) } { |error|
+				failedToWrite = true;
+				"the render failed (is the disk full?): %".format(error.errorString.replace("ERROR: ", ""))
+			};
 		};
+		stream.abort;
 		nrt.remove;
 		^why
 	}
 
 	prSounds { |name| ^cast[name][\breathSounds] !? { |s| BreathSounds.from(s) } ? BreathSounds.default }
 
-	prRecord { |nrt|
-		var score = Score.new, rigs = Dictionary.new, framesBufs, length, why;
+	// The whole Score into `stream`, then NRT.
+	prRecord { |nrt, stream|
+		var rigs = Dictionary.new, frames, length, why;
 		var low = names.collect { |name| renders[turns.detectIndex { |t| t[0] == name }].lowLevel };
-		why = renders.collect(_.missingFile).detect(_.notNil);
-		if(why.notNil) { ^why };
 		length = (renders.collect(_.speechEnd).select(_.notNil).maxItem ? BreatherRender.lead) + BreatherRender.tail;
-		BreatherRender.addSynthDefs(score);
-		framesBufs = names.collect { |name, k|
+		BreatherRender.addSynthDefs(stream);
+		frames = names.collect { |name, k|
 			var rig = BreatherRig(nrt).frameRate_(frameRate).out_(2 * k);
+			var files = BreatherFrameFiles(nrt, this.framesPath(name), frameRate, BreatherMirror.valueNames.size);
 			rig.allocate(this.prSounds(name));
 			rigs[name] = rig;
-			BreatherRender.addCharacter(score, rig, low[k], nrt, length, frameRate)
+			BreatherRender.addCharacter(stream, rig, low[k], nrt, files);
+			files
 		};
-		renders.do { |render, i| render.addGroups(score, render.lowLevel, rigs[turns[i][0]].ids, nrt, length) };
-		names.do { |name, k|
-			File.mkdir(this.characterDir(name));
-			score.add(BreatherRender.framesMessage(framesBufs[k], this.framesPath(name), length))
+		// Each turn's groups come in time order and take their speech buffers in turn.
+		renders.do { |render, i|
+			var speech = BreatherSpeechBuffers(nrt, render.timeline.size.clip(1, BreatherRender.speechBuffers));
+			render.timeline.do { |e| stream.addAll(render.groupBundles(e, render.lowLevel, rigs[turns[i][0]].ids, nrt, speech)) }
 		};
-		why = BreatherRender.recordScore(score, nrt, dir, this.stemsPath, length, "float",
-			names.collect { |name, k| this.framesPath(name) -> framesBufs[k].numFrames }
-			++ [this.stemsPath -> (length * BreatherRender.sampleRate - BreatherRender.blockSize)]);
+		frames.do { |files| stream.addAll(files.finalBundles(length, length - (1 / BreatherRender.sampleRate))) };
+		why = stream.finish(length) ?? { BreatherRender.checkWhole(frames.collect(_.expected).flatten(1)
+			++ [this.stemsPath -> (length * BreatherRender.sampleRate - BreatherRender.blockSize)]) };
 		if(why.notNil) { failedToWrite = true; ^why };
 		names.do { |name| why = why ?? { this.prWriteCharacter(name) } };
 		if(why.notNil) { failedToWrite = true };

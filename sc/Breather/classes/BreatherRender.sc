@@ -1,34 +1,38 @@
 /*
-BreatherRender: a take rendered offline, through NRT (Score.recordNRT): no audio device,
-no JACK.
+BreatherRender: a take rendered offline, through NRT (scsynth -N): no audio device, no JACK.
 
-It asks the sidecar for every breath group of the text in turn, plans them with the same
-BreathPlanner as the real-time Breather, and writes one Score. The timeline is the one the
-real-time player would follow from its first inspiration (BreathPlanner.step), with each
-event moved to the nearest control block (the server acts on commands at block starts),
-so the take is exact: speech starts on the first sample of its expiration. Buses, buffers
-and nodes come from the allocators of a Server that never boots, and the character's nodes
-from BreatherRig's messages, as in real time. The Score writes the sound (`take.wav`,
-16-bit stereo), the seven control values at every frame time (`frames.wav`, one sample a
-frame, from a buffer), and with `stems` a float WAV of the sound, the lung and the speech
-alone at audio rate; `timeline.tsv` lists each group's offsets and times and `info.tsv` the
-frame and sample rates. `onGroup` (offset, size) hears of every group as it comes back,
-`onPhase` (a String) of the NRT render starting. With `releaseSidecarEarly` the render lets go
-of the sidecar once it has its groups, so that `breather render` may stop the sidecar it
-started and free its memory for NRT. `breather render` (or `*render`) turns these into the four files of
-a take (WAV, frames CSV, breaths JSON, plot).
+It asks the sidecar for every breath group of the text in turn and plans each with the same
+BreathPlanner as the real-time Breather, as it comes: its bundles go at once to an NRT render
+that began with the first group (BreatherNRTStream), so the server renders the sound of the
+groups before while the sidecar speaks the ones after. The timeline is the one the real-time
+player would follow from its first inspiration (BreathPlanner.step), with each event moved to
+the nearest control block (the server acts on commands at block starts), so the take is
+exact: speech starts on the first sample of its expiration. Buses, buffers and nodes come from
+the allocators of a Server that never boots, and the character's nodes from BreatherRig's
+messages, as in real time. The render writes the sound (`take.wav`, 16-bit stereo), the seven
+control values at every frame time (the folder `frames`, a minute a file: BreatherFrameFiles),
+and with `stems` a float WAV of the sound, the lung and the speech alone at audio rate;
+`timeline.tsv` lists each group's offsets and times and `info.tsv` the frame and sample rates.
+`onGroup` (offset, size) hears of every group as it comes back, `onPhase` (a String) of the
+last group planned, the rest of NRT to come. With `releaseSidecarEarly` the render lets go of
+the sidecar once it has its groups, so that `breather render` may stop the sidecar it started
+and free its memory. `breather render` (or `*render`) turns these into the four files of a
+take (WAV, frames CSV, breaths JSON, plot).
 
 The sidecar keeps every WAV of the text until the render has read them: the text is
 forgotten only after NRT. A file missing anyway fails the render, loudly.
 */
 BreatherRender {
 	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64, <bufferLead = 0.25;
+	// Buffers for the groups' speech, taken in turn (BreatherSpeechBuffers): a group's is held
+	// from just before its inspiration to just after its speech, so a few are ever in use.
+	classvar <speechBuffers = 64;
 	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60, <style;
 	var <seed, <breathSounds, <>onGroup, <>onPhase, <>releaseSidecarEarly = false;
 	// Which of a character's texts this is (the budget's variation is keyed by it): 0 for a
 	// take of one text, the turn's number among the character's for BreatherDialogue.
 	var <>serial = 0;
-	var <groups, <timeline, <failedToWrite = false, textId;
+	var <groups, <timeline, <failedToWrite = false, textId, released = false;
 
 	*new { |text, dir, params, sidecarPort|
 		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
@@ -99,18 +103,11 @@ BreatherRender {
 	// written, or a message saying what went wrong (a full disk, a sidecar that failed);
 	// `failedToWrite` says whether it was the disk.
 	run {
-		var why, released = false;
+		var why;
+		released = false;
 		why = this.prWrite("text.txt", text);
 		if(why.notNil) { ^why };
-		why = this.fetchGroups;
-		if(why.isNil) {
-			this.plan(lead);
-			// Let go of the sidecar (and stop watching it) before NRT, if asked: the files of
-			// the groups stay in the cache, which only the sidecar evicts.
-			if(releaseSidecarEarly) { sidecar.release; released = true };
-			onPhase.value("rendering the sound (NRT)");
-			why = this.prRender;
-		};
+		why = this.prRender;
 		this.forget;
 		if(released.not) { sidecar.release };
 		^why
@@ -123,7 +120,7 @@ BreatherRender {
 
 	takePath { ^dir +/+ "take.wav" }
 
-	framesPath { ^dir +/+ "frames.wav" }
+	framesPath { ^dir +/+ "frames" }
 
 	timelinePath { ^dir +/+ "timeline.tsv" }
 
@@ -132,8 +129,9 @@ BreatherRender {
 	*quantize { |seconds| ^(seconds * sampleRate / blockSize).round * blockSize / sampleRate }
 
 	// Call from a Routine: every group of the text, from the sidecar (retained until
-	// `forget` and `sidecar.release`). Returns nil, or what went wrong.
-	fetchGroups {
+	// `forget` and `sidecar.release`), each passed on to `onEach` (group, index) as it comes,
+	// which may stop the rest with a message. Returns nil, or what went wrong.
+	fetchGroups { |onEach|
 		var cond = CondVar.new, answered = false, failed, offset = 0;
 		var low = this.lowLevel;
 		textId = "render-%-%".format(thisProcess.pid, UniqueID.next);
@@ -158,6 +156,7 @@ BreatherRender {
 				groups.add(reply);
 				offset = reply[\end];
 				onGroup.value(offset, text.size);
+				failed = onEach.value(reply, groups.size - 1);
 			} { failed = failed ? "no answer from the sidecar" };
 		};
 		^failed
@@ -167,21 +166,26 @@ BreatherRender {
 	// block; the breaths are counted from `index` (the variation's key) and begin with the air
 	// `debt` of the breath before. Returns (next: when the next breath may begin, index:, debt:).
 	plan { |start, index = 0, debt = 0|
-		var low = this.lowLevel, t = start;
+		var low = this.lowLevel, state = (next: start, index: index, debt: debt);
 		timeline = List.new;
-		groups.do { |g, i|
-			var plan, step;
-			if(g[\status] != "empty") {
-				plan = BreathPlanner.groupPlan(g, low, index + i, debt);
-				debt = BreathPlanner.debtAfter(plan);
-				step = BreathPlanner.step(plan, t);
-				timeline.add((group: g, plan: plan, index: i,
-					inspiration: this.class.quantize(step[\inspiration]), expiration: this.class.quantize(step[\expiration]),
-					end: this.class.quantize(step[\end])));
-				t = step[\end] + BreathPlanner.pauseAfter(g, low);
-			};
-		};
-		^(next: t, index: index + groups.size, debt: debt)
+		groups.do { |g, i| this.prPlanGroup(g, i, state, low) };
+		^state.put(\index, index + groups.size)
+	}
+
+	// Plan the `i`-th group from `state` (next:, index:, debt:), which it moves on; returns its
+	// timeline entry (added to `timeline`), nil for an empty group.
+	prPlanGroup { |g, i, state, low|
+		var plan, step, entry;
+		if(g[\status] == "empty") { ^nil };
+		plan = BreathPlanner.groupPlan(g, low, state[\index] + i, state[\debt]);
+		step = BreathPlanner.step(plan, state[\next]);
+		entry = (group: g, plan: plan, index: i,
+			inspiration: this.class.quantize(step[\inspiration]), expiration: this.class.quantize(step[\expiration]),
+			end: this.class.quantize(step[\end]));
+		timeline.add(entry);
+		state[\debt] = BreathPlanner.debtAfter(plan);
+		state[\next] = step[\end] + BreathPlanner.pauseAfter(g, low);
+		^entry
 	}
 
 	// The length of the first inspiration that `plan` with `index` and `debt` would give (0
@@ -194,19 +198,66 @@ BreatherRender {
 	// When the speech of the last group ends (nil when nothing is spoken).
 	speechEnd { ^timeline.notEmpty.if { timeline.last[\end] } }
 
+	// The NRT render, begun with the first group: each group's bundles go to scsynth as soon as
+	// it is planned, so that the server renders while the sidecar speaks the groups after it.
 	prRender {
-		var nrt = this.class.nrtServer(if(stems) { 4 } { 2 }, timeline.size), why;
-		why = try { this.prRecord(nrt) } { |error|
-			failedToWrite = true;
-			"the render failed (is the disk full?): %".format(error.errorString.replace("ERROR: ", ""))
+		var nrt = this.class.nrtServer(if(stems) { 4 } { 2 }, speechBuffers), why;
+		var stream = BreatherNRTStream(dir, this.soundPath, nrt.options, sampleRate, this.sampleFormat);
+		why = stream.start;
+		if(why.isNil) {
+			why = try { this.prStream(stream, nrt) } { |error|
+				failedToWrite = true;
+				"the render failed (is the disk full?): %".format(error.errorString.replace("ERROR: ", ""))
+			};
 		};
+		stream.abort;  // after finish, nothing to do
 		nrt.remove;
 		^why
 	}
 
+	prStream { |stream, nrt|
+		var low = this.lowLevel, state = (next: lead, index: 0, debt: 0), length, rig, frames, ring, why;
+		rig = BreatherRig(nrt).frameRate_(frameRate);
+		rig.allocate(breathSounds);
+		frames = BreatherFrameFiles(nrt, this.framesPath, frameRate, BreatherMirror.valueNames.size);
+		ring = BreatherSpeechBuffers(nrt, speechBuffers);
+		this.class.addSynthDefs(stream);
+		// With stems, the lung goes to output 2 and the speech to 3.
+		this.class.addCharacter(stream, rig, low, nrt, frames, if(stems) { [[rig.controlBus.index, 2], [rig.speechBus.index, 3]].collect { |io|
+			Synth.basicNew(\breatherStem, nrt).newMsg(rig.group, [\in, io[0], \out, io[1]], \addToTail) } });
+		timeline = List.new;
+		why = this.fetchGroups { |g, i|
+			var e = this.prPlanGroup(g, i, state, low), bound;
+			var missing = e !? { this.prMissingFile(e) };
+			if(missing.isNil) {
+				e !? { stream.addAll(this.groupBundles(e, low, rig.ids, nrt, ring)) };
+				// Nothing of the groups to come is earlier than the next one's speech buffer.
+				bound = state[\next] - bufferLead - (blockSize / sampleRate);
+				stream.addAll(frames.bundlesBefore(bound));
+				stream.flushBefore(bound);
+			};
+			missing
+		};
+		if(why.notNil) { ^why };
+		// Let go of the sidecar (and stop watching it) before the rest of NRT, if asked: the
+		// files of the groups stay in the cache, which only the sidecar evicts.
+		if(releaseSidecarEarly) { sidecar.release; released = true };
+		onPhase.value("rendering the sound (NRT)");
+		length = (this.speechEnd ? lead) + tail;
+		stream.addAll(frames.finalBundles(length, length - (1 / sampleRate)));
+		why = stream.finish(length) ?? { this.class.checkWhole(frames.expected ++ [this.soundPath -> (length * sampleRate - blockSize)]) };
+		if(why.notNil) { failedToWrite = true; ^why };
+		^this.prWrite("timeline.tsv", this.timelineText)
+			?? { this.prWrite("info.tsv", this.class.infoText(frameRate)) }
+	}
+
+	soundPath { ^if(stems) { this.stemsPath } { this.takePath } }
+
+	sampleFormat { ^if(stems) { "float" } { "int16" } }
+
 	// A Server that never boots, for a Score of `channels` outputs that reads `buffers`
-	// buffers (the groups' speech, whose numbers stay taken after b_free) beyond a margin of
-	// 16 (a character's breath takes, in the default set).
+	// buffers (the groups' speech) beyond a margin of 16 (a character's breath takes, in the
+	// default set).
 	*nrtServer { |channels, buffers|
 		var nrt = Server(("breatherNRT" ++ UniqueID.next).asSymbol, NetAddr("127.0.0.1", 0));
 		nrt.options.numOutputBusChannels = channels;
@@ -221,99 +272,58 @@ BreatherRender {
 	}
 
 	// A file of a group the sidecar no longer has: nil, or a message naming it.
-	missingFile {
-		var missing = timeline.detect { |e| e[\plan][\measured] and: { File.exists(e[\group][\path]).not } };
-		^missing !? { "the sidecar's file % for group % is gone (is its cache too small?)".format(missing[\group][\path], missing[\index]) }
+	missingFile { ^timeline.collect { |e| this.prMissingFile(e) }.detect(_.notNil) }
+
+	prMissingFile { |e|
+		^if(e[\plan][\measured] and: { File.exists(e[\group][\path]).not }) {
+			"the sidecar's file % for group % is gone (is its cache too small?)".format(e[\group][\path], e[\index])
+		}
 	}
 
-	// The SynthDefs, at the start of a Score.
-	*addSynthDefs { |score| BreatherSynthDefs.all.do { |def| score.add([0.0, [\d_recv, def.asBytes]]) } }
+	// The SynthDefs, at the start of a Score (a BreatherNRTStream).
+	*addSynthDefs { |stream| stream.addAll(BreatherSynthDefs.all.collect { |def| [0.0, [\d_recv, def.asBytes]] }) }
 
-	// A character on `rig` (allocated on `nrt`) into `score`, `length` s long: its breath
-	// takes, its nodes and the synth that writes its frames at `frameRate` into a buffer.
-	// Returns the frames buffer, to write at the end with `framesMessage`.
-	*addCharacter { |score, rig, low, nrt, length, frameRate, extra|
-		var framesBuf = Buffer(nrt, (length * frameRate).ceil.asInteger + 1, BreatherMirror.valueNames.size);
-		var framesSynth = Synth.basicNew(\breatherFrames, nrt);
-		score.add([0.0] ++ rig.sampleMessages);
-		score.add([0.0, framesBuf.allocMsg] ++ rig.nodeMessages(low, RootNode(nrt)) ++ [
-			framesSynth.newMsg(rig.group, [\in, rig.controlBus.index, \buf, framesBuf.bufnum, \rate, frameRate], \addToTail)]
+	// A character on `rig` (allocated on `nrt`) into `stream`: its breath takes, its nodes and
+	// the synth that writes its frames into `frames` (a BreatherFrameFiles).
+	*addCharacter { |stream, rig, low, nrt, frames, extra|
+		stream.add([0.0] ++ rig.sampleMessages);
+		stream.add([0.0] ++ frames.setupMessages ++ rig.nodeMessages(low, RootNode(nrt)) ++ [
+			Synth.basicNew(\breatherFrames, nrt).newMsg(rig.group, [\in, rig.controlBus.index] ++ frames.synthArgs, \addToTail)]
 			++ (extra ? []));
-		^framesBuf
 	}
 
-	// The last message of a Score `length` s long: write the frames of `framesBuf` to `path`.
-	*framesMessage { |framesBuf, path, length| ^[length - (1 / sampleRate), framesBuf.writeMsg(path, "wav", "float")] }
-
-	// Record `score` (`length` s, on `nrt`'s options) into `path` through scsynth NRT, from
-	// a Routine; then check that each of `expected` (path -> frames at least) is whole.
-	// Returns nil, or a message (a full disk).
-	*recordScore { |score, nrt, dir, path, length, sampleFormat, expected|
-		var cond = CondVar.new, done = false, short;
-		score.add([length, [\c_set, 0, 0]]);
-		score.sort;
-		score.recordNRT(dir +/+ "score.osc", path, nil, sampleRate, "WAV", sampleFormat, nrt.options, "", length,
-			{ done = true; cond.signalAll });
-		cond.waitFor(3600, { done });
-		File.delete(dir +/+ "score.osc");
-		// NRT says nothing when the disk fills: a file cut short shows it.
-		short = expected.detect { |pair| this.frames(pair.key) < pair.value };
+	// nil when each of `expected` (path -> frames at least) is whole, or a message: NRT says
+	// nothing when the disk fills, and a file cut short shows it.
+	*checkWhole { |expected|
+		var short = expected.detect { |pair| this.frames(pair.key) < pair.value };
 		^short !? { "the NRT render could not write % whole (is the disk full?)".format(short.key) }
 	}
 
-	// Add this text's groups to `score`, played through `ids` (a rig's), their speech read
-	// into buffers of `nrt` shortly before each group and freed after it, within `length`.
-	addGroups { |score, low, ids, nrt, length|
-		// Each group's speech is read shortly before its inspiration and freed once its player
-		// has played the file to its end, so that scsynth holds a few groups' sounds at a
-		// time however long the take (each its own bufnum, as before: the same take, byte for byte).
-		timeline.do { |e|
-			if(e[\plan][\measured]) {
-				e[\buf] = Buffer(nrt);
-				score.add([(e[\inspiration] - bufferLead).max(0), e[\buf].allocReadMsg(e[\group][\path])]);
-				score.add([(e[\expiration] + (e[\group][\duration] - e[\group][\speechStart]).max(0) + bufferLead)
-					.min(length - (2 / sampleRate)), [\b_free, e[\buf].bufnum]]);  // not freeMsg: its bufnum stays taken
-			};
+	// The bundles of timeline entry `e`, played through `ids` (a rig's): its speech read into a
+	// buffer of `speech` (a BreatherSpeechBuffers) shortly before its inspiration and freed
+	// once its player has played the file to its end, so that scsynth holds a few groups'
+	// sounds at a time however long the take; its inspiration, expiration and end.
+	groupBundles { |e, low, ids, nrt, speech|
+		var plan = e[\plan].copy, g = e[\group], bundles = [], read, free;
+		if(plan[\measured]) {
+			read = (e[\inspiration] - bufferLead).max(0);
+			free = e[\expiration] + (g[\duration] - g[\speechStart]).max(0) + bufferLead;
+			e[\buf] = speech.take(read, free);
+			bundles = [[read, e[\buf].allocReadMsg(g[\path])], [free, [\b_free, e[\buf].bufnum]]];
+			plan[\speechFrame] = (g[\speechStart] * this.prFileRate(g[\path])).round.asInteger;
 		};
-		timeline.do { |e| this.prAddGroup(score, e, low, ids, nrt) };
-	}
-
-	prRecord { |nrt|
-		var score = Score.new, low = this.lowLevel, length, rig, framesBuf, stemSynths, sound, why;
-		why = this.missingFile;
-		if(why.notNil) { ^why };
-		length = (this.speechEnd ? lead) + tail;
-		rig = BreatherRig(nrt).frameRate_(frameRate);
-		rig.allocate(breathSounds);
-		this.class.addSynthDefs(score);
-		// With stems, the lung goes to output 2 and the speech to 3.
-		stemSynths = if(stems) { [[rig.controlBus.index, 2], [rig.speechBus.index, 3]].collect { |io|
-			Synth.basicNew(\breatherStem, nrt).newMsg(rig.group, [\in, io[0], \out, io[1]], \addToTail) } } { [] };
-		framesBuf = this.class.addCharacter(score, rig, low, nrt, length, frameRate, stemSynths);
-		this.addGroups(score, low, rig.ids, nrt, length);
-		score.add(this.class.framesMessage(framesBuf, this.framesPath, length));
-		sound = if(stems) { this.stemsPath } { this.takePath };
-		why = this.class.recordScore(score, nrt, dir, sound, length, if(stems) { "float" } { "int16" },
-			[this.framesPath -> framesBuf.numFrames, sound -> (length * sampleRate - blockSize)]);
-		if(why.notNil) { failedToWrite = true; ^why };
-		^this.prWrite("timeline.tsv", this.timelineText)
-			?? { this.prWrite("info.tsv", this.class.infoText(frameRate)) }
+		plan[\lengthInspiration] = e[\expiration] - e[\inspiration];
+		plan[\lengthSpeech] = e[\end] - e[\expiration];
+		^bundles ++ [
+			[e[\inspiration]] ++ BreathPlanner.inspirationMessages(plan, low, ids.copy.put(\breathNode, nrt.nextNodeID)),
+			[e[\expiration]] ++ BreathPlanner.expirationMessages(plan,
+				ids.copy.put(\speechNode, if(plan[\measured]) { nrt.nextNodeID }).put(\speechBuf, e[\buf] !? _.bufnum)),
+			[e[\end]] ++ BreathPlanner.idleMessages(ids)]
 	}
 
 	*infoText { |frameRate| ^"frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate) }
 
 	*timelineHeader { ^"index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n" }
-
-	prAddGroup { |score, e, low, ids, nrt|
-		var plan = e[\plan].copy, g = e[\group];
-		plan[\lengthInspiration] = e[\expiration] - e[\inspiration];
-		plan[\lengthSpeech] = e[\end] - e[\expiration];
-		if(plan[\measured]) { plan[\speechFrame] = (g[\speechStart] * this.prFileRate(g[\path])).round.asInteger };
-		score.add([e[\inspiration]] ++ BreathPlanner.inspirationMessages(plan, low, ids.copy.put(\breathNode, nrt.nextNodeID)));
-		score.add([e[\expiration]] ++ BreathPlanner.expirationMessages(plan,
-			ids.copy.put(\speechNode, if(plan[\measured]) { nrt.nextNodeID }).put(\speechBuf, e[\buf] !? _.bufnum)));
-		score.add([e[\end]] ++ BreathPlanner.idleMessages(ids));
-	}
 
 	// timeline.tsv: its header and a row for each group, the byte offsets moved by `shift`.
 	timelineText { |header = true, shift = 0|

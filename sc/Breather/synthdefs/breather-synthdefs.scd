@@ -24,7 +24,7 @@
 // breatherMirror   samples the control bus at `rate` and sends it to the language, and
 //                  answers marks, by which the language times each frame (BreatherFrameClock).
 // breatherStem     (offline) copies the speech to its own output channel.
-// breatherFrames   (offline) writes the control values at each frame time into a buffer.
+// breatherFrames   (offline) writes the control values at each frame time into buffers.
 [
 	SynthDef(\breatherControl, { |out = 0, speechBus = 0, volumeThorax = 0.3, volumeAbdomen = 0.3,
 		neck = 3, flare = 0.18, mouthOpen = 0.42, openAttack = 0.15, openSustain = 0.3,
@@ -70,10 +70,14 @@
 	// Offline only: the speech alone, as a stem of the render.
 	SynthDef(\breatherStem, { |in = 0, out = 0| Out.ar(out, In.ar(in)) }),
 
-	// Offline only: the seven control values at each frame time, one buffer frame per frame.
-	SynthDef(\breatherFrames, { |in = 0, buf = 0, rate = 60|
+	// Offline only: the seven control values at each frame time, interleaved in a mono buffer,
+	// `chunk` frames in `bufA`, the next `chunk` in `bufB`, and so on (BreatherFrameFiles).
+	// Demand-rate writes, at the ticks only: half the cost of a BufWr at every sample.
+	SynthDef(\breatherFrames, { |in = 0, bufA = 0, bufB = 1, chunk = 3600, rate = 60|
 		var tick = Impulse.ar(rate);
-		BufWr.ar(Latch.ar(In.ar(in, 7), tick), buf, PulseCount.ar(tick) - 1, loop: 0);
+		Demand.ar(tick, 0, In.ar(in, 7).collect { |value, k|
+			Dbufwr(value, Ddup(chunk, Dseq([bufA, bufB], inf)), Dseq([Dseries(k, 7, chunk)], inf), 0)
+		});
 	}),
 
 	// A frame at each tick: the seven values and the frame's count. A mark (`mark` set to its
