@@ -30,6 +30,7 @@ BreatherNRTStream {
 	// (waiting `limit` s at most for scsynth). Returns nil, or what went wrong.
 	start { |limit = 10|
 		var deadline = Main.elapsedTime + limit;
+		File.mkdir(dir);
 		File.delete(this.commandPath);
 		fifo = thisProcess.platform.name != \windows
 			and: { ("mkfifo" + this.commandPath.shellQuote + "2>/dev/null").systemCmd == 0 };
@@ -48,7 +49,9 @@ BreatherNRTStream {
 					"scsynth did not start within % s".format(limit) }
 			};
 		};
-		file = File(this.commandPath, "w");
+		// "e": close-on-exec. scsynth ends at the FIFO's end, when every writer has closed it, and
+		// a process sclang starts meanwhile (a sidecar) would hold it open for its whole life.
+		file = File(this.commandPath, if(fifo) { "we" } { "w" });
 		^if(file.isOpen.not) { "cannot write %".format(this.commandPath) }
 	}
 
