@@ -227,16 +227,14 @@ BreatherRender {
 			Synth.basicNew(\breatherStem, nrt).newMsg(rig.group, [\in, io[0], \out, io[1]], \addToTail) } });
 		timeline = List.new;
 		why = this.fetchGroups { |g, i|
-			var e = this.prPlanGroup(g, i, state, low), bound;
-			var missing = e !? { this.prMissingFile(e) };
-			if(missing.isNil) {
+			var e = this.prPlanGroup(g, i, state, low);
+			// Nothing of the groups to come is earlier than the next one's speech buffer.
+			var bound = state[\next] - bufferLead - (blockSize / sampleRate);
+			(e !? { this.prMissingFile(e) }) ?? {
 				e !? { stream.addAll(this.groupBundles(e, low, rig.ids, nrt, ring)) };
-				// Nothing of the groups to come is earlier than the next one's speech buffer.
-				bound = state[\next] - bufferLead - (blockSize / sampleRate);
 				stream.addAll(frames.bundlesBefore(bound));
-				stream.flushBefore(bound);
-			};
-			missing
+				stream.flushBefore(bound)
+			}
 		};
 		if(why.notNil) { ^why };
 		// Let go of the sidecar (and stop watching it) before the rest of NRT, if asked: the

@@ -3,7 +3,7 @@
 // mirrored frame (frames.tsv: numbers only; `breather demo` writes the CSV) and the timeline of its breath groups (timeline.tsv)
 // into $BREATHER_WORK. Times are seconds from the start of the recording.
 (
-var fail = { |message| "BREATHER-ERROR 1 %".format(message).postln; 1.exit };
+var fail = { |message| "BREATHER-ERROR 1 %".format(message).postln; 1.exit; nil.alwaysYield };  // waits for the exit
 Routine {
 	var work = "BREATHER_WORK".getenv, text = File.readAllString("BREATHER_TEXT_FILE".getenv);
 	var port = "BREATHER_SERVER_PORT".getenv.asInteger, sidecarPort = "BREATHER_SIDECAR_PORT".getenv.asInteger;

@@ -7,7 +7,9 @@
 // Prints "BREATHER-ERROR <status> <message>" and exits with that status: 2 on bad input or
 // a full disk, 1 when the render fails (render.scd says why the status is in the line too).
 (
-var fail = { |message, code = 2| "BREATHER-ERROR % %".format(code, message).postln; code.exit };
+// `exit` lets the Routine run on until sclang has shut down: it waits here, so that nothing
+// after a failure starts (a render would launch a scsynth that sclang leaves behind).
+var fail = { |message, code = 2| "BREATHER-ERROR % %".format(code, message).postln; code.exit; nil.alwaysYield };
 var rows = { |path| File.readAllString(path).split($\n).reject(_.isEmpty).collect { |line| line.split($\t) } };
 var clean = { |error| error.errorString.replace("ERROR: ", "") };
 Routine {

@@ -8,7 +8,9 @@
 // a full disk, 1 when a render fails. The status is in the line too, since sclang does not
 // always pass its exit status on (after an NRT render it exits 0 whatever it was told).
 (
-var fail = { |message, code = 2| "BREATHER-ERROR % %".format(code, message).postln; code.exit };
+// `exit` lets the Routine run on until sclang has shut down: it waits here, so that nothing
+// after a failure starts (a render would launch a scsynth that sclang leaves behind).
+var fail = { |message, code = 2| "BREATHER-ERROR % %".format(code, message).postln; code.exit; nil.alwaysYield };
 Routine {
 	var jobs = File.readAllString("BREATHER_JOBS".getenv).split($\n).reject(_.isEmpty).collect { |line| line.split($\t) };
 	var preset = ("BREATHER_PRESET".getenv ? "neutral"), settings = ("BREATHER_SET".getenv ? "");
