@@ -19,6 +19,9 @@ MiB for 1-60 min (sclang 120, sidecar 58-63, worker 25, tracker 12, render 29); 
 render, 210-243 MiB (sclang 122-137, scsynth 23-29, the render's process 62-74 with
 matplotlib loading); writing the take, the render's process alone (at most 143 MiB).
 Sampled every 20 ms (this benchmark samples every 50 ms and may miss part of the 0.1 s).
+Since the NRT render streams (it runs while the groups are asked for, BreatherNRTStream),
+scsynth's 23-29 MiB come on top of that phase: 271 (252), 281 (263), 284 (252) MiB for 1, 10
+and 60 minutes (2026-12-15, with the plot), still flat and under 300 MB (284 MiB is 298 MB).
 """
 
 from __future__ import annotations

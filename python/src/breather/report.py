@@ -38,6 +38,7 @@ from __future__ import annotations
 import csv
 import gc
 import io
+import itertools
 import json
 import math
 import os
@@ -158,7 +159,7 @@ class FramesFile(Sequence[Frame]):
             sizes = [int(soundfile.info(str(f)).frames) // FRAME_VALUES for f in self._files]
         except (OSError, RuntimeError) as error:
             raise ReportError(f"cannot read {path}: {error}") from None
-        self._starts = np.cumsum([0] + sizes).tolist()  # each file's first frame
+        self._starts = list(itertools.accumulate(sizes, initial=0))  # each file's first frame
         self._count = min(self._starts[-1], int(duration * rate))
 
     def __len__(self) -> int:

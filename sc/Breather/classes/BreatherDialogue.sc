@@ -133,8 +133,10 @@ BreatherDialogue {
 			render.timeline.do { |e| stream.addAll(render.groupBundles(e, render.lowLevel, rigs[turns[i][0]].ids, nrt, speech)) }
 		};
 		frames.do { |files| stream.addAll(files.finalBundles(length, length - (1 / BreatherRender.sampleRate))) };
-		why = stream.finish(length) ?? { BreatherRender.checkWhole(frames.collect(_.expected).flatten(1)
-			++ [this.stemsPath -> (length * BreatherRender.sampleRate - BreatherRender.blockSize)]) };
+		why = stream.finish(length);
+		if(why.notNil) { ^why };
+		why = BreatherRender.checkWhole(frames.collect(_.expected).flatten(1)
+			++ [this.stemsPath -> (length * BreatherRender.sampleRate - BreatherRender.blockSize)]);
 		if(why.notNil) { failedToWrite = true; ^why };
 		names.do { |name| why = why ?? { this.prWriteCharacter(name) } };
 		if(why.notNil) { failedToWrite = true };

@@ -243,7 +243,9 @@ BreatherRender {
 		onPhase.value("rendering the sound (NRT)");
 		length = (this.speechEnd ? lead) + tail;
 		stream.addAll(frames.finalBundles(length, length - (1 / sampleRate)));
-		why = stream.finish(length) ?? { this.class.checkWhole(frames.expected ++ [this.soundPath -> (length * sampleRate - blockSize)]) };
+		why = stream.finish(length);
+		if(why.notNil) { ^why };
+		why = this.class.checkWhole(frames.expected ++ [this.soundPath -> (length * sampleRate - blockSize)]);
 		if(why.notNil) { failedToWrite = true; ^why };
 		^this.prWrite("timeline.tsv", this.timelineText)
 			?? { this.prWrite("info.tsv", this.class.infoText(frameRate)) }
