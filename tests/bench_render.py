@@ -8,6 +8,12 @@ espeak-ng sets on this machine: the audio's length over (the sum of espeak-ng's 
 time for the text's breath groups, timed one after another in this process, divided by
 the cores), and the peak memory of the render's process tree (sum of RSS).
 Run: .venv/bin/python tests/bench_render.py [MINUTES ...]
+
+Measured 2026-12-15 on 2 cores, the NRT render streamed (it renders while the groups are
+asked for): 1 min, 16.6x with --no-plot and 8.8x with the plot; 20 min, 139.8x with --no-plot
+and 50.7x with the plot (an overview and six pages, about 13 s of matplotlib), on a machine
+running about 1.5x slower than earlier that day. Against the render before streaming, in turn
+on one machine: wall time 0.71 of it on 20 min, 0.87 on 1 min (--no-plot).
 """
 
 from __future__ import annotations
