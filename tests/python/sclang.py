@@ -111,6 +111,7 @@ def mirror_take(text: str, timeout: float = 150, clients: tuple[str, ...] = ("br
     owner = {sock.fileno(): spec for sock, spec in zip(sockets, clients, strict=True)}
     watched = sockets + ([tapper] if tapper else [])
     stamped = {sock.fileno(): _stamp_arrivals(sock) for sock in watched}
+
     def take(sock: socket.socket) -> None:
         data, arrived = _receive(sock, stamped[sock.fileno()])
         for tag, m in timed_messages(data):

@@ -84,7 +84,7 @@ TestBreatherNRTStream : UnitTest {
 	}
 
 	test_frameFilesTakeTurnsAMinuteAFile {
-		var nrt = BreatherRender.nrtServer(2, 0), frames = BreatherFrameFiles(nrt, dir +/+ "frames", 60, 7), bundles;
+		var nrt = BreatherRender.nrtServer(2, 0), frames = BreatherFrameFiles(nrt, dir +/+ "frames", 60), bundles;
 		this.assertEquals(frames.chunkFrames, 3600, "a minute of frames a chunk");
 		this.assertEquals(frames.bundlesBefore(59.9), [], "nothing is full before a minute");
 		bundles = frames.bundlesBefore(130);

@@ -200,7 +200,7 @@ class FramesFile(Sequence[Frame]):
                     count = min(size, last - k)
                     block = f.read(count * FRAME_VALUES, dtype="float32")
                     if len(block) < count * FRAME_VALUES:
-                        raise ReportError(f"{path} ends before its frame {count + k - first}")
+                        raise ReportError(f"{path} holds fewer frames than its size says")
                     yield k, block.reshape(count, FRAME_VALUES)
                     k += count
 

@@ -121,7 +121,7 @@ BreatherDialogue {
 		BreatherRender.addSynthDefs(stream);
 		frames = names.collect { |name, k|
 			var rig = BreatherRig(nrt).frameRate_(frameRate).out_(2 * k);
-			var files = BreatherFrameFiles(nrt, this.framesPath(name), frameRate, BreatherMirror.valueNames.size);
+			var files = BreatherFrameFiles(nrt, this.framesPath(name), frameRate);
 			rig.allocate(this.prSounds(name));
 			rigs[name] = rig;
 			BreatherRender.addCharacter(stream, rig, low[k], nrt, files);

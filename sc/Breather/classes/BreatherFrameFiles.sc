@@ -8,17 +8,15 @@ file of the folder (0000.wav, 0001.wav, ...) and zeroed for the chunk after the 
 server holds two chunks whatever the length of the take, and the length need not be known
 when the render begins: a streamed Score (BreatherNRTStream) asks for the chunks' messages as
 its time goes on (`bundlesBefore`), and for the last chunk's at the end (`finalBundles`).
-Each file is one float channel: the values of frame after frame, interleaved (`values` of
-them a frame), which `breather.report.FramesFile` reads back.
+Each file is one float channel: the values of frame after frame, interleaved (`values`,
+BreatherMirror.valueNames, a frame), which `breather.report.FramesFile` reads back.
 */
 BreatherFrameFiles {
 	// A minute of frames a chunk: about 100 kB a buffer at 60 frames a second.
 	classvar <chunkSeconds = 60;
 	var <dir, <rate, <values, <chunkFrames, <buffers, written = 0;
 
-	*new { |nrt, dir, rate, values|
-		^super.newCopyArgs(dir, rate, values).prInit(nrt)
-	}
+	*new { |nrt, dir, rate| ^super.newCopyArgs(dir, rate, BreatherMirror.valueNames.size).prInit(nrt) }
 
 	prInit { |nrt|
 		chunkFrames = (chunkSeconds * rate).round.asInteger.max(1);

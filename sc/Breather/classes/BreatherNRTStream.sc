@@ -110,9 +110,6 @@ BreatherNRTStream {
 		File.delete(this.commandPath);
 	}
 
-	// Whether scsynth has quit.
-	hasQuit { ^exitCode.notNil }
-
 	prWrite { |bundles|
 		if(exitCode.notNil) { ^nil };  // scsynth has gone (`finish` and the files say so): nothing reads them
 		if(file.isNil) { this.prOpen !? { |why| ^why } };

@@ -219,7 +219,7 @@ BreatherRender {
 		var low = this.lowLevel, state = (next: lead, index: 0, debt: 0), length, rig, frames, ring, why;
 		rig = BreatherRig(nrt).frameRate_(frameRate);
 		rig.allocate(breathSounds);
-		frames = BreatherFrameFiles(nrt, this.framesPath, frameRate, BreatherMirror.valueNames.size);
+		frames = BreatherFrameFiles(nrt, this.framesPath, frameRate);
 		ring = BreatherSpeechBuffers(nrt, speechBuffers);
 		this.class.addSynthDefs(stream);
 		// With stems, the lung goes to output 2 and the speech to 3.
