@@ -89,6 +89,20 @@ def test_the_sidecar_and_the_command_line_import_neither_matplotlib_nor_numpy():
     assert result.stdout.strip() == "[]"
 
 
+@pytest.mark.parametrize("offline", [False, True])
+def test_an_offline_takes_sclang_builds_none_of_a_servers_synthdefs(tmp_path, offline):
+    """takes.OFFLINE_START_UP: SystemSynthDefs builds nothing at start-up, the class library
+    is whole, and sclang warns of no overwrite; without it (the demo), all is as sclang has it."""
+    script = tmp_path / "probe.scd"
+    script.write_text('"PROBE % %".format(SynthDescLib.global.at(\\system_link_audio_1).isNil, '
+                      'BreatherRender.notNil).postln;\n0.exit;\n')
+    command = takes.sclang_command(script, tmp_path, offline=offline)
+    result = subprocess.run(["timeout", "60", *command], env=takes.sclang_env({}), stdin=subprocess.DEVNULL,
+                            capture_output=True, text=True)
+    assert f"PROBE {str(offline).lower()} true" in result.stdout, result.stdout[-2000:]
+    assert "WARNING: Extension in" not in result.stdout
+
+
 def test_a_render_without_matplotlib_says_what_to_install(tmp_path):
     (tmp_path / "line.txt").write_text("Hello there.")
     code = ("import sys; sys.modules['matplotlib'] = None\n"  # as if it were not installed

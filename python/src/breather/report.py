@@ -43,6 +43,7 @@ import json
 import math
 import os
 from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple, overload
@@ -73,6 +74,10 @@ class Frame(NamedTuple):
 
 
 FRAME_COLUMNS = list(Frame._fields)
+# A row of NAME-frames.csv, a Frame's fields in their order: times and values with six decimals.
+FRAME_ROW = "%.6f,%s," + ",".join(["%.6f"] * 6) + ",%d\n"
+# Rows formatted and written at a time.
+FRAME_ROWS = 4096
 
 
 # Sample frames read from a file at a time: about 2 MB of stereo float32.
@@ -80,6 +85,7 @@ BLOCK_FRAMES = 1 << 18
 # Control frames made into Frames at a time (as Python objects, about 4 MB).
 FRAME_BLOCK = 1 << 14
 FRAME_VALUES = len(MIRROR_VALUES)  # lung, thorax, abdomen, neck, nostril, mouth, state
+STATE_COLUMN = MIRROR_VALUES.index("state")
 # The columns of minimum and maximum a plot's waveform (and, past twice as many frames, its
 # control signals) is drawn from: as a plot of every sample looks, at a bounded cost.
 PLOT_COLUMNS = 4000
@@ -206,9 +212,10 @@ class FramesFile(Sequence[Frame]):
 
 
 def _frames(values: np.ndarray, first: int, rate: float) -> Iterator[Frame]:
+    labels = {code: state_label(code) for code in np.unique(values[:, STATE_COLUMN]).tolist()}
     for k, v in enumerate(values.tolist(), first):
-        lung, thorax, abdomen, neck, nostril, mouth, state = v[:7]
-        yield Frame(k / rate, state_label(state), lung, thorax, abdomen, neck, nostril, mouth, k + 1)
+        lung, thorax, abdomen, neck, nostril, mouth, state = v[:FRAME_VALUES]
+        yield Frame(k / rate, labels[state], lung, thorax, abdomen, neck, nostril, mouth, k + 1)
 
 
 @dataclass(frozen=True)
@@ -304,16 +311,11 @@ def read_frames_tsv(path: Path) -> list[Frame]:
 
 
 def write_frames_csv(out: io.TextIOBase | Any, frames: Iterable[Frame]) -> None:
-    """NAME-frames.csv into `out`, a row at a time: FRAME_COLUMNS, times and values with six decimals."""
+    """NAME-frames.csv into `out`, FRAME_ROWS rows at a time: FRAME_COLUMNS, times and values with six decimals."""
     out.write(",".join(FRAME_COLUMNS) + "\n")
-    rows = []
-    for f in frames:
-        values = (f.lung, f.thorax, f.abdomen, f.neck, f.nostril, f.mouth)
-        rows.append(f"{f.time:.6f},{f.state}," + ",".join(f"{v:.6f}" for v in values) + f",{f.frame}\n")
-        if len(rows) >= 4096:
-            out.write("".join(rows))
-            rows = []
-    out.write("".join(rows))
+    rows = iter(frames)
+    while chunk := list(itertools.islice(rows, FRAME_ROWS)):
+        out.write("".join(map(FRAME_ROW.__mod__, chunk)))
 
 
 def frames_csv(frames: Iterable[Frame]) -> str:
@@ -511,12 +513,16 @@ def write_take(out: Path, take: Take, sound: Path | None = None, plot_it: bool =
     last: the take may be reading it). ``plot_it=False``: no plot."""
     paths = [out / f"{take.name}.wav", out / f"{take.name}-frames.csv", out / f"{take.name}-breaths.json",
              out / f"{take.name}-stats.json"]
-    if sound is None:
-        write_sound(paths[0], take.audio)
-    with open(paths[1], "w", encoding="utf-8", newline="") as f:
-        write_frames_csv(f, take.frames)
-    paths[2].write_text(json.dumps(take.breaths, ensure_ascii=False, indent=1) + "\n")
-    paths[3].write_text(stats.stats_json(stats.take_stats(take.breaths, take.audio, take.sample_rate)))
+    # The statistics read the sound (in libsndfile and numpy, which let go of the GIL) while the
+    # frames are formatted: on two cores the two take about as long as the frames alone.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        figures = pool.submit(stats.take_stats, take.breaths, take.audio, take.sample_rate)
+        if sound is None:
+            write_sound(paths[0], take.audio)
+        with open(paths[1], "w", encoding="utf-8", newline="") as f:
+            write_frames_csv(f, take.frames)
+        paths[2].write_text(json.dumps(take.breaths, ensure_ascii=False, indent=1) + "\n")
+        paths[3].write_text(stats.stats_json(figures.result()))
     if plot_it:
         paths += plot(out / f"{take.name}.png", take)
     if sound is not None:

@@ -52,6 +52,10 @@ _COMPILED = "compile done"
 _HEADLESS_WEBENGINE = "--single-process"
 
 
+# The class-library overwrites of an offline take's sclang: it builds none of the SynthDefs that
+# only a booted server uses (the folder's .sc file says which).
+OFFLINE_START_UP = Path(__file__).resolve().parent / "offline_sclang"
+
 # The file that marks a folder as Breather's class library.
 _LIBRARY_MARK = Path("classes") / "Breather.sc"
 
@@ -117,10 +121,12 @@ def free_port() -> int:
         return port
 
 
-def sclang_command(script: Path, work: Path) -> list[str]:
-    """sclang on a script, with a language configuration (in `work`) holding only sc/."""
+def sclang_command(script: Path, work: Path, offline: bool = False) -> list[str]:
+    """sclang on a script, with a language configuration (in `work`) holding only sc/ and, for
+    a script that only renders NRT (`offline`), OFFLINE_START_UP."""
     config = work / "sclang_conf.yaml"
-    config.write_text(f"includePaths:\n    - {find_sc_dir()}\nexcludePaths: []\npostInlineWarnings: false\n")
+    paths = "".join(f"    - {path}\n" for path in [find_sc_dir(), *([OFFLINE_START_UP] if offline else [])])
+    config.write_text(f"includePaths:\n{paths}excludePaths: []\npostInlineWarnings: false\n")
     return ["sclang", "-l", str(config), str(script)]
 
 
@@ -134,15 +140,17 @@ def sclang_env(extra: dict[str, str]) -> dict[str, str]:
 
 def run_sclang(script: str, env: dict[str, str], work: Path, limit: float, progress: Progress | None = None,
                sizes: list[int] | None = None, on_phase: Callable[[int], None] | None = None,
-               on_compiled: Callable[[], None] | None = None) -> str:
+               on_compiled: Callable[[], None] | None = None, offline: bool = False) -> str:
     """Run a script of the quark's ``scripts`` folder; its output (stdout and stderr together).
     Its lines ``BREATHER-PROGRESS <job> <byte offset>`` (a group asked for, of the job-th text,
     whose byte sizes are `sizes`) move `progress`; ``BREATHER-PHASE <job> <words>`` (the job-th
     text's NRT render begins: it has all its groups) names the phase and calls `on_phase(job)`;
-    `on_compiled` is called when sclang has compiled its class library."""
+    `on_compiled` is called when sclang has compiled its class library. `offline`: the script
+    only renders NRT (see sclang_command)."""
     if shutil.which("sclang") is None:
         raise TakeError("sclang is not installed (make setup installs supercollider-language)")
-    command = ["timeout", "--kill-after=5", str(int(limit)), *sclang_command(find_sc_dir() / "scripts" / script, work)]
+    language = sclang_command(find_sc_dir() / "scripts" / script, work, offline)
+    command = ["timeout", "--kill-after=5", str(int(limit)), *language]
     full_env = sclang_env({"BREATHER_WORK": str(work), **env})
     try:
         proc = subprocess.Popen(command, env=full_env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
@@ -287,17 +295,23 @@ def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, li
     with own_sidecar(port) as (start_tts, stop_sidecar):
         def nrt_begins(job: int) -> None:
             # The last text has all its groups, and the cache keeps their files without
-            # the sidecar: it stops, its memory freed for the NRT render, and the plotting
-            # library loads meanwhile (it takes about as long as the plot).
+            # the sidecar: it stops, its memory freed for the NRT render, and what writing the
+            # take needs loads meanwhile.
             if job == len(sizes) - 1:
                 stop_sidecar()
-                if plot:
-                    from breather import report
-
-                    threading.Thread(target=report.load_plotting, daemon=True).start()
+                threading.Thread(target=_load_report, args=(plot,), daemon=True).start()
 
         return run_sclang(script, env, work, limit=limit, progress=progress, sizes=sizes, on_phase=nrt_begins,
-                          on_compiled=start_tts)
+                          on_compiled=start_tts, offline=True)
+
+
+def _load_report(plot: bool) -> None:
+    """Import what writing a take needs: numpy and soundfile (0.2 s), and with `plot` the plotting
+    library (about as long as the plot)."""
+    from breather import report
+
+    if plot:
+        report.load_plotting()
 
 
 def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) -> list[Path]:
