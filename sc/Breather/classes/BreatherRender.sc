@@ -130,8 +130,10 @@ BreatherRender {
 
 	// Call from a Routine: every group of the text, from the sidecar (retained until
 	// `forget` and `sidecar.release`), each passed on to `onEach` (group, index) as it comes,
-	// which may stop the rest with a message. Returns nil, or what went wrong.
-	fetchGroups { |onEach|
+	// which may stop the rest with a message. `whileFirstComes` is called once the first
+	// group is asked for, before its answer: the sidecar speaks it meanwhile. Returns nil, or
+	// what went wrong.
+	fetchGroups { |onEach, whileFirstComes|
 		var cond = CondVar.new, answered = false, failed, offset = 0;
 		var low = this.lowLevel;
 		textId = "render-%-%".format(thisProcess.pid, UniqueID.next);
@@ -149,6 +151,8 @@ BreatherRender {
 			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, serial),
 				{ |msg| reply = msg; cond.signalAll },
 				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
+			whileFirstComes.value;
+			whileFirstComes = nil;
 			// No time-out of its own: the request times out (30 s), and a wait with one would
 			// leave an item in sclang's scheduler queue for 31 s after each group, answered or not.
 			cond.wait { reply.notNil or: { failed.notNil } };
@@ -159,6 +163,7 @@ BreatherRender {
 				failed = onEach.value(reply, groups.size - 1);
 			} { failed = failed ? "no answer from the sidecar" };
 		};
+		whileFirstComes.value;  // a text with no group to ask for
 		^failed
 	}
 
@@ -217,16 +222,8 @@ BreatherRender {
 
 	prStream { |stream, nrt|
 		var low = this.lowLevel, state = (next: lead, index: 0, debt: 0), length, rig, frames, ring, why;
-		rig = BreatherRig(nrt).frameRate_(frameRate);
-		rig.allocate(breathSounds);
-		frames = BreatherFrameFiles(nrt, this.framesPath, frameRate);
-		ring = BreatherSpeechBuffers(nrt, speechBuffers);
-		this.class.addSynthDefs(stream);
-		// With stems, the lung goes to output 2 and the speech to 3.
-		this.class.addCharacter(stream, rig, low, nrt, frames, if(stems) { [[rig.controlBus.index, 2], [rig.speechBus.index, 3]].collect { |io|
-			Synth.basicNew(\breatherStem, nrt).newMsg(rig.group, [\in, io[0], \out, io[1]], \addToTail) } });
 		timeline = List.new;
-		why = this.fetchGroups { |g, i|
+		why = this.fetchGroups({ |g, i|
 			var e = this.prPlanGroup(g, i, state, low);
 			// Nothing of the groups to come is earlier than the next one's speech buffer.
 			var bound = state[\next] - bufferLead - (blockSize / sampleRate);
@@ -235,7 +232,18 @@ BreatherRender {
 				stream.addAll(frames.bundlesBefore(bound));
 				stream.flushBefore(bound)
 			}
-		};
+		}, {
+			// The character, while the sidecar speaks the first group (the default breath
+			// sounds are measured on their first use: about 0.2 s).
+			rig = BreatherRig(nrt).frameRate_(frameRate);
+			rig.allocate(breathSounds);
+			frames = BreatherFrameFiles(nrt, this.framesPath, frameRate);
+			ring = BreatherSpeechBuffers(nrt, speechBuffers);
+			this.class.addSynthDefs(stream);
+			// With stems, the lung goes to output 2 and the speech to 3.
+			this.class.addCharacter(stream, rig, low, nrt, frames, if(stems) { [[rig.controlBus.index, 2], [rig.speechBus.index, 3]].collect { |io|
+				Synth.basicNew(\breatherStem, nrt).newMsg(rig.group, [\in, io[0], \out, io[1]], \addToTail) } });
+		});
 		if(why.notNil) { ^why };
 		// Let go of the sidecar (and stop watching it) before the rest of NRT, if asked: the
 		// files of the groups stay in the cache, which only the sidecar evicts.
