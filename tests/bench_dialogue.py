@@ -33,10 +33,10 @@ def sentences(text: str) -> list[str]:
 
 def render(args: list[str], tmp: Path, label: str) -> tuple[float, int]:
     env = {**os.environ, "XDG_CACHE_HOME": str(tmp / f"cache-{label}")}
-    wall, rss, _, result = run_measured([BREATHER, "render", *args, "--quiet", "--no-plot"], env)
-    if result.returncode != 0:
-        raise SystemExit(f"{label} render failed: {result.stderr}")
-    return wall, rss
+    run = run_measured([BREATHER, "render", *args, "--quiet", "--no-plot"], env)
+    if run.result.returncode != 0:
+        raise SystemExit(f"{label} render failed: {run.result.stderr}")
+    return run.wall, run.rss_kb
 
 
 def main() -> None:

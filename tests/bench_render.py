@@ -73,18 +73,19 @@ def main() -> None:
                 cache = Path(tmp) / f"cache{len(extra)}"
                 env = {**os.environ, "XDG_CACHE_HOME": str(cache)}
                 out = Path(tmp) / f"out{len(extra)}"
-                wall, rss, _, result = run_measured([BREATHER, "render", str(source), "--out", str(out), "--quiet",
-                                                     *extra], env)
-                if result.returncode != 0:
-                    raise SystemExit(f"render failed: {result.stderr}")
+                run = run_measured([BREATHER, "render", str(source), "--out", str(out), "--quiet", *extra], env)
+                if run.result.returncode != 0:
+                    raise SystemExit(f"render failed: {run.result.stderr}")
                 audio = soundfile.info(str(out / "take.wav")).duration
-                limit = audio / (limit_cpu / cores())
                 goal = GOALS.get(length)
+                nrt, work = run.cpu.get("scsynth", 0.0), sum(run.cpu.values())
                 print(f"{length:g} min text ({len(text.split())} words, {audio:.0f} s of audio), cold cache"
-                      f"{' ' + extra[0] if extra else ', with the plot'}: {wall:.2f} s wall -> {audio / wall:.1f}x "
-                      f"real time{f' (goal >= {goal:g}x)' if goal else ''}; espeak-ng's limit {limit:.0f}x "
-                      f"({limit_cpu:.1f} s of synthesis / {cores()} cores); peak RSS {rss / 1024:.0f} MiB", flush=True)
-
+                      f"{' ' + extra[0] if extra else ', with the plot'}: {run.wall:.2f} s wall -> "
+                      f"{audio / run.wall:.1f}x real time{f' (goal >= {goal:g}x)' if goal else ''}; limits: "
+                      f"espeak-ng {audio / (limit_cpu / cores()):.0f}x ({limit_cpu:.1f} s of synthesis / {cores()} "
+                      f"cores), NRT {audio / nrt:.0f}x ({nrt:.1f} s of scsynth, one core), all the work "
+                      f"{audio / (work / cores()):.0f}x ({work:.1f} s of CPU / {cores()} cores); "
+                      f"peak RSS {run.rss_kb / 1024:.0f} MiB", flush=True)
 
 if __name__ == "__main__":
     main()

@@ -48,8 +48,8 @@ def main() -> None:
             text = long_text(length)
             source.write_text(text)
             env = {**os.environ, "XDG_CACHE_HOME": str(Path(tmp) / "cache")}
-            wall, rss, pss, result = run_measured([BREATHER, "render", str(source), "--out", str(Path(tmp) / "out"),
-                                                   "--quiet", *extra], env)
+            wall, rss, pss, _, result = run_measured([BREATHER, "render", str(source), "--out",
+                                                      str(Path(tmp) / "out"), "--quiet", *extra], env)
             if result.returncode != 0:
                 raise SystemExit(f"render of {length:g} min failed: {result.stderr}")
             audio = soundfile.info(str(Path(tmp) / "out" / "take.wav")).duration

@@ -6,7 +6,8 @@ every seventh word of each repetition after the first three swapped for another 
 run), so that no breath group repeats an earlier one and a cold render cache is cold for
 every group. ``run_measured`` runs a command and samples the resident memory of its whole
 process tree (and of any sidecar it started, which is re-parented when its starter quits)
-every 0.05 s from /proc. (The sidecar stays in the tree: ``breather render`` starts it.)
+and the CPU time of each of its processes every 0.05 s from /proc. (The sidecar stays in
+the tree: ``breather render`` starts it.)
 """
 
 from __future__ import annotations
@@ -17,8 +18,10 @@ import subprocess
 import threading
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 HERE = Path(__file__).parent
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # the unit of /proc/PID/stat's times
 GENRES = HERE / "python" / "data" / "genres"
 WORDS_PER_MINUTE = 150
 # Plain words that fit anywhere well enough for TTS: the swap changes the sound of the group.
@@ -49,9 +52,8 @@ def long_text(minutes: float) -> str:
     return "\n\n".join(parts) + "\n"
 
 
-def tree_memory_kb(root: int) -> tuple[int, int]:
-    """Resident memory (RSS) and proportional set size (PSS: shared pages divided among the
-    processes that share them) of a process and all its descendants, in KiB."""
+def tree_pids(root: int) -> list[int]:
+    """A process and all its descendants, from /proc."""
     parents: dict[int, int] = {}
     for entry in os.listdir("/proc"):
         if entry.isdigit():
@@ -60,13 +62,21 @@ def tree_memory_kb(root: int) -> tuple[int, int]:
             except OSError:
                 continue
             parents[int(entry)] = int(stat.rsplit(")", 1)[1].split()[1])
-    rss = pss = 0
+    found = []
     for pid in parents:
         p = pid
         while p > 1 and p != root:
             p = parents.get(p, 1)
-        if p != root:
-            continue
+        if p == root:
+            found.append(pid)
+    return found
+
+
+def tree_memory_kb(pids: list[int]) -> tuple[int, int]:
+    """Resident memory (RSS) and proportional set size (PSS: shared pages divided among the
+    processes that share them) of these processes, in KiB."""
+    rss = pss = 0
+    for pid in pids:
         try:
             rollup = Path(f"/proc/{pid}/smaps_rollup").read_text()
         except OSError:
@@ -79,18 +89,41 @@ def tree_memory_kb(root: int) -> tuple[int, int]:
     return rss, pss
 
 
-def run_measured(command: list[str], env: dict[str, str]) -> tuple[float, int, int, subprocess.CompletedProcess[str]]:
-    """Run `command`: its wall time in seconds, the peak RSS and the peak PSS of its process
-    tree in KiB (sampled every 0.05 s), and its result."""
+def cpu_seconds(pid: int) -> tuple[str, float] | None:
+    """A process's name and the CPU seconds (user and system) it has used so far."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    name, fields = stat.split("(", 1)[1].rsplit(")", 1)
+    user, system = fields.split()[11:13]
+    return name, (int(user) + int(system)) / CLOCK_TICKS
+
+
+class Measured(NamedTuple):
+    wall: float  # seconds
+    rss_kb: int  # the peak sum over the process tree
+    pss_kb: int
+    cpu: dict[str, float]  # CPU seconds by process name, as last sampled (up to 0.05 s short)
+    result: subprocess.CompletedProcess[str]
+
+
+def run_measured(command: list[str], env: dict[str, str]) -> Measured:
+    """Run `command`: its wall time, the peak RSS and the peak PSS of its process tree and the CPU
+    time of its processes by name (sampled every 0.05 s), and its result."""
     peak_rss = peak_pss = 0
+    last_cpu: dict[int, tuple[str, float]] = {}
     started = time.perf_counter()
     proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
     def sample() -> None:
         nonlocal peak_rss, peak_pss
         while proc.poll() is None:
-            rss, pss = tree_memory_kb(proc.pid)
+            pids = tree_pids(proc.pid)
+            rss, pss = tree_memory_kb(pids)
             peak_rss, peak_pss = max(peak_rss, rss), max(peak_pss, pss)
+            for pid in pids:
+                last_cpu[pid] = cpu_seconds(pid) or last_cpu.get(pid, ("?", 0.0))
             time.sleep(0.05)
 
     sampler = threading.Thread(target=sample)
@@ -98,4 +131,7 @@ def run_measured(command: list[str], env: dict[str, str]) -> tuple[float, int, i
     out, err = proc.communicate()
     wall = time.perf_counter() - started
     sampler.join()
-    return wall, peak_rss, peak_pss, subprocess.CompletedProcess(command, proc.returncode, out, err)
+    cpu: dict[str, float] = {}
+    for name, seconds in last_cpu.values():
+        cpu[name] = cpu.get(name, 0.0) + seconds
+    return Measured(wall, peak_rss, peak_pss, cpu, subprocess.CompletedProcess(command, proc.returncode, out, err))
