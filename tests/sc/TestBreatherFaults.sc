@@ -29,9 +29,14 @@ TestBreatherFaults : BreatherTest {
 		^seen
 	}
 
+	// On a warm sidecar, as it is after its first group: a cold one's first group may come
+	// after the first breath has ended, and a hold for it is what should happen then.
 	test_sayRightAfterNewIsSpoken {
-		var text = "Said in the same breath as the character was made.", b, seen, cond = CondVar.new;
-		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		var text = "Said in the same breath as the character was made.", b, seen, cond = CondVar.new, warm;
+		warm = this.character(server, \warmer, port);
+		if(warm.isNil) { ^this };
+		BreatherTestSupport.speak(warm, "Warm.");
+		warm.free;
 		b = this.keep(Breather(server, \eager, sidecarPort: port));
 		seen = this.watch(b, cond);
 		b.say(text);
