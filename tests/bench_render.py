@@ -3,17 +3,23 @@
 Renders a text of about 1 minute and one of about 20 minutes of speech
 (benchtext.long_text), each into a fresh render cache so that every group is spoken by
 espeak-ng anew, with the plot and with --no-plot. Goals: at least 60x real time on the
-1-minute text and 300x on the 20-minute one. Beside each figure goes the limit that
-espeak-ng sets on this machine: the audio's length over (the sum of espeak-ng's synthesis
-time for the text's breath groups, timed one after another in this process, divided by
-the cores), and the peak memory of the render's process tree (sum of RSS).
+1-minute text and 300x on the 20-minute one. Beside each figure go the peak memory of the
+render's process tree (sum of RSS) and three limits that this machine sets, each the audio's
+length over a time: espeak-ng's (the sum of its synthesis time for the text's breath groups,
+timed one after another in this process, divided by the cores), scsynth's (the CPU time of
+the NRT render, which runs on one core whatever the cores) and that of all the render's work
+(the CPU time of every process of the render, divided by the cores); the CPU times are
+sampled every 0.05 s (benchtext).
 Run: .venv/bin/python tests/bench_render.py [MINUTES ...]
 
-Measured 2026-12-15 on 2 cores, the NRT render streamed (it renders while the groups are
-asked for): 1 min, 16.6x with --no-plot and 8.8x with the plot; 20 min, 139.8x with --no-plot
-and 50.7x with the plot (an overview and six pages, about 13 s of matplotlib), on a machine
-running about 1.5x slower than earlier that day. Against the render before streaming, in turn
-on one machine: wall time 0.71 of it on 20 min, 0.87 on 1 min (--no-plot).
+Measured 2026-12-15 on 2 cores, the offline take's sclang starting without the server's
+SynthDefs, the character built while the first group is spoken and the take's files written
+faster: 1 min, 32.6x with --no-plot and 20.1x with the plot (limits: all the work 44x, 2.5 s
+of CPU); 20 min, 168.7x to 198.3x with --no-plot and 71x to 97x with the plot (limits: NRT
+356x, 3.0 s of scsynth; all the work 232x, 9.3 s of CPU; espeak-ng 1177x). Against the render
+before these changes, in turn on one machine (farm-bench, cold cache, --no-plot): wall time
+0.86 of it on 1 min, 0.92 on 20 min. On two cores neither goal is within the limit of all
+the work, and 300x on 20 min is near scsynth's own.
 """
 
 from __future__ import annotations
