@@ -85,7 +85,6 @@ BLOCK_FRAMES = 1 << 18
 # Control frames made into Frames at a time (as Python objects, about 4 MB).
 FRAME_BLOCK = 1 << 14
 FRAME_VALUES = len(MIRROR_VALUES)  # lung, thorax, abdomen, neck, nostril, mouth, state
-STATE_COLUMN = MIRROR_VALUES.index("state")
 # The columns of minimum and maximum a plot's waveform (and, past twice as many frames, its
 # control signals) is drawn from: as a plot of every sample looks, at a bounded cost.
 PLOT_COLUMNS = 4000
@@ -212,10 +211,13 @@ class FramesFile(Sequence[Frame]):
 
 
 def _frames(values: np.ndarray, first: int, rate: float) -> Iterator[Frame]:
-    labels = {code: state_label(code) for code in np.unique(values[:, STATE_COLUMN]).tolist()}
+    labels: dict[float, str] = {}  # state code -> label, each made once
     for k, v in enumerate(values.tolist(), first):
         lung, thorax, abdomen, neck, nostril, mouth, state = v[:FRAME_VALUES]
-        yield Frame(k / rate, labels[state], lung, thorax, abdomen, neck, nostril, mouth, k + 1)
+        label = labels.get(state)
+        if label is None:
+            label = labels[state] = state_label(state)
+        yield Frame(k / rate, label, lung, thorax, abdomen, neck, nostril, mouth, k + 1)
 
 
 @dataclass(frozen=True)
