@@ -80,10 +80,10 @@ def test_an_installed_package_finds_a_quark_linked_in_sclang_conf(tmp_path):
 
 
 def test_the_sidecar_and_the_command_line_import_neither_matplotlib_nor_numpy():
-    """Not at start: a render's own process and its sidecar hold neither while sclang compiles
-    its class library (the render's peak of memory)."""
+    """Not at start: a render's own process and its sidecar hold none of these while sclang
+    compiles its class library (the render's peak of memory)."""
     code = ("import sys, breather.service, breather.cli\n"
-            "print([m for m in ('matplotlib', 'numpy', 'soundfile') if m in sys.modules])")
+            "print([m for m in ('matplotlib', 'numpy', 'soundfile', 'num2words', 'pyphen') if m in sys.modules])")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"

@@ -11,10 +11,17 @@ Numbers are read with num2words: four-digit numbers from 1100 to 2099 as years (
 from __future__ import annotations
 
 import re
-
-from num2words import num2words
+from typing import Any
 
 from breather import cmu
+
+
+def num2words(number: int | float, **options: Any) -> str:
+    """num2words' reading of a number, its library imported at the first number: a render's own
+    process, and its sidecar while sclang compiles, hold none of it (3.5 MiB, 35 ms)."""
+    from num2words import num2words as read
+
+    return str(read(number, **options))
 
 # Expanded only when written with a period ("Dr." but not "dr"); words that are also
 # ordinary English words ("no", "sun", "mar") are left out: "No." ends sentences.

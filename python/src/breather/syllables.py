@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import re
 from functools import lru_cache
-
-import pyphen
+from typing import TYPE_CHECKING
 
 from breather import cmu, normalize
+
+if TYPE_CHECKING:
+    import pyphen  # imported where it is used: see _hyphenator
 
 # Vowel letters for the estimate: Latin vowels with their accented forms, plus y.
 _VOWELS = "aeiouyàáâãäåæèéêëìíîïòóôõöøœùúûüýÿāăąēĕėęěīĭįıōŏőūŭůűų"
@@ -47,6 +49,10 @@ _SPLIT_PAIRS = re.compile(
 
 @lru_cache(maxsize=64)
 def _hyphenator(lang: str) -> pyphen.Pyphen:
+    # Imported at the first word to hyphenate or language other than English: a render's own
+    # process, and its sidecar while sclang compiles, hold none of it (2.6 MiB, 20 ms).
+    import pyphen
+
     return pyphen.Pyphen(lang=lang)
 
 
@@ -105,6 +111,8 @@ def _pyphen_lang(lang: str) -> str:
     lang = lang.replace("-", "_")
     if lang.lower() in ("en", "en_us"):
         return "en_US"
+    import pyphen
+
     if lang in pyphen.LANGUAGES:
         return lang
     fallback: str | None = pyphen.language_fallback(lang)
