@@ -428,9 +428,6 @@ def _run_serve(args: argparse.Namespace) -> str:
         log.warning("%s; groups get estimated durations", renderer.start_error)
     service.stop_on_signals()
     if args.tts_after_stdin:
-        # The dictionary now, while sclang compiles: it takes about what this process leaves out
-        # until the first group (_warm_up), and it is most of the time until the first group.
-        threading.Thread(target=_load_dictionary, daemon=True).start()
         threading.Thread(target=_start_after_stdin, args=(renderer, log), daemon=True).start()
     else:
         threading.Thread(target=_warm_up, daemon=True).start()
@@ -444,16 +441,11 @@ def _run_serve(args: argparse.Namespace) -> str:
     return ""
 
 
-def _load_dictionary() -> None:
-    """Load the pronouncing dictionary (11 MiB, 0.2 s)."""
-    syllables.count_word("warm")
-
-
 def _warm_up() -> None:
-    """Load now what the first group needs: the pronouncing dictionary; soundfile and numpy
-    (measure imports them where it uses them); num2words and pyphen (normalize and syllables:
-    for numbers, and for words the dictionary does not list)."""
-    _load_dictionary()
+    """Load now what the first group needs: the pronouncing dictionary (11 MiB, 0.2 s);
+    soundfile and numpy (measure imports them where it uses them); num2words and pyphen
+    (normalize and syllables: for numbers, and for words the dictionary does not list)."""
+    syllables.count_word("warm")
     for module in ("soundfile", "num2words", "pyphen"):
         importlib.import_module(module)
 
