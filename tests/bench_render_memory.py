@@ -22,6 +22,10 @@ Sampled every 20 ms (this benchmark samples every 50 ms and may miss part of the
 Since the NRT render streams (it runs while the groups are asked for, BreatherNRTStream),
 scsynth's 23-29 MiB come on top of that phase: 271 (252), 281 (263), 284 (252) MiB for 1, 10
 and 60 minutes (2026-12-15, with the plot), still flat and under 300 MB (284 MiB is 298 MB).
+With num2words and pyphen imported at their first use, the render's process and the sidecar
+hold 25 MiB each while sclang compiles: 263 (246), 267 (246), 274 (246) MiB (2026-12-15).
+Loading the sidecar's pronouncing dictionary (11 MiB) then, instead of on "compile done",
+raised the peak to 287 MiB on 60 minutes (301 MB): it waits for "compile done".
 """
 
 from __future__ import annotations
