@@ -108,6 +108,23 @@ def test_write_take_writes_the_files_of_a_take(tmp_path):
     assert not (tmp_path / "demo.wav").exists(), "the recording was moved, not copied"
 
 
+@pytest.mark.parametrize("subtype, channels", [("PCM_16", 2), ("FLOAT", 4)])
+def test_a_windows_mean_square_is_that_of_its_float_samples_exactly(tmp_path, subtype, channels):
+    """Sound.mean_square reads a 16-bit take as integers: the same figure, to the last bit, as the
+    float samples' (a stems file is float, and only its first two channels count)."""
+    rng = np.random.default_rng(7)
+    path = tmp_path / "take.wav"
+    soundfile.write(str(path), rng.uniform(-1, 1, (48000, channels)).astype(np.float32), 8000, subtype=subtype)
+    sound = report.Sound(path=path, channels=2)
+    in_memory = report.Sound(sound[0:len(sound)], 8000)
+    for start, stop in [(0, 1), (0, 48000), (123, 4567), (47000, 48000)]:
+        window = np.asarray(sound[start:stop], dtype=np.float64)
+        assert window.shape[1] == 2
+        expected = float(np.mean(window * window))
+        assert sound.mean_square(start, stop) == expected
+        assert in_memory.mean_square(start, stop) == expected
+
+
 def test_a_long_take_is_read_in_blocks_and_plotted_as_an_overview_and_pages(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "BLOCK_FRAMES", 1000)  # many blocks, as an hour-long take has
     seconds = report.PAGE_SECONDS * 2 + 10

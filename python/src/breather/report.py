@@ -80,6 +80,8 @@ FRAME_ROW = "%.6f,%s," + ",".join(["%.6f"] * 6) + ",%d\n"
 FRAME_ROWS = 4096
 
 
+# A 16-bit sample n is n / PCM16_SCALE as a float (libsndfile's reading, and soundfile's).
+PCM16_SCALE = 32768
 # Sample frames read from a file at a time: about 2 MB of stereo float32.
 BLOCK_FRAMES = 1 << 18
 # Control frames made into Frames at a time (as Python objects, about 4 MB).
@@ -112,9 +114,11 @@ class Sound:
             self.sample_rate, self._length = int(info.samplerate), int(info.frames)
             self.channels = min(channels, int(info.channels))
             self._array = None
+            self._pcm16 = info.subtype == "PCM_16"
         else:
             shaped = np.zeros((0, channels), np.float32) if array is None else array
             self._array = shaped if shaped.ndim == 2 else shaped[:, None]
+            self._pcm16 = False
             self.sample_rate, self._length = sample_rate, len(self._array)
 
     def __len__(self) -> int:
@@ -130,6 +134,19 @@ class Sound:
             f.seek(start)
             data: np.ndarray = f.read(stop - start, dtype="float32", always_2d=True)
         return data[:, :self.channels]
+
+    def mean_square(self, start: int, stop: int) -> float:
+        """The mean of the squares of the samples of frames `start` to `stop` (all channels),
+        as of ``self[start:stop]`` in float64. A 16-bit file's window is read as its integers
+        and squared and summed in int64: exact, so the same figure, in a quarter of the time."""
+        if self._array is not None or not self._pcm16:
+            window = np.asarray(self[start:stop], dtype=np.float64)
+            return float(np.mean(window * window))
+        with soundfile.SoundFile(str(self.path)) as f:
+            f.seek(start)
+            data: np.ndarray = f.read(stop - start, dtype="int16", always_2d=True)
+        values = data[:, :self.channels].astype(np.int64).ravel()
+        return float(np.dot(values, values)) / PCM16_SCALE ** 2 / values.size
 
     def blocks(self, start: int = 0, stop: int | None = None, size: int = BLOCK_FRAMES) -> Iterator[np.ndarray]:
         """The frames from `start` to `stop`, `size` at a time."""

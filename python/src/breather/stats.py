@@ -64,13 +64,17 @@ TIME_DIGITS = 6
 MIN_GROUPS_FOR_R = 3
 
 
-class Samples(Protocol):
-    """A take's sound, frames x channels: an array, or ``report.Sound`` (a file read a window
-    at a time, so that a long take's statistics need no more memory than a short one's)."""
+class SoundFile(Protocol):
+    """``report.Sound``: a take's sound in a file, read a window at a time, so that a long
+    take's statistics need no more memory than a short one's."""
 
     def __len__(self) -> int: ...
 
-    def __getitem__(self, window: slice, /) -> Any: ...
+    def mean_square(self, start: int, stop: int) -> float: ...
+
+
+# A take's sound, frames x channels: an array, or a SoundFile.
+Samples = np.ndarray | SoundFile
 
 
 def ends_at_punctuation(text: str, following: str | None) -> bool:
@@ -132,8 +136,12 @@ def rms(audio: Samples, sample_rate: int, start: float, end: float) -> float | N
     first, last = max(0, round(start * sample_rate)), min(len(audio), round(end * sample_rate))
     if last <= first:
         return None
-    window = np.asarray(audio[first:last], dtype=np.float64)
-    return max(RMS_FLOOR, math.sqrt(float(np.mean(window * window))))
+    if isinstance(audio, np.ndarray):
+        window = np.asarray(audio[first:last], dtype=np.float64)
+        mean_square = float(np.mean(window * window))
+    else:
+        mean_square = audio.mean_square(first, last)
+    return max(RMS_FLOOR, math.sqrt(mean_square))
 
 
 def breath_to_speech_db(groups: Sequence[dict[str, Any]], audio: Samples, sample_rate: int) -> float | None:
