@@ -205,7 +205,7 @@ def test_bad_scripts_fail_cleanly(case, tmp_path):
     assert result.stdout == "" and "Traceback" not in result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("breather: ") and message in lines[0], lines
-    assert not out.exists() or list(out.iterdir()) == [], "no partial files"
+    assert not out.exists(), "no partial files, and no folder made for them"
 
 
 def test_the_script_format():

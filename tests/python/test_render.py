@@ -135,7 +135,7 @@ def test_bad_input_fails_cleanly(case, text_file, tmp_path):
     assert result.stdout == ""
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("breather: "), lines
-    assert not out.exists() or list(out.iterdir()) == [], "no partial files"
+    assert not out.exists(), "no partial files, and no folder made for them"
 
 
 def test_several_texts_render_in_one_session(text_file, tmp_path):

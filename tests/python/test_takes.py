@@ -146,6 +146,6 @@ def test_ctrl_c_during_a_render_is_one_line_and_status_130(tmp_path):
     stdout, stderr = proc.communicate(timeout=30)
     assert proc.returncode == 130, stderr
     assert stderr.splitlines() == ["breather: interrupted"] and stdout == ""
-    assert os.listdir(tmp_path / "out") == [], "no partial files, no work folder"
+    assert not (tmp_path / "out").exists(), "no partial files, no work folder, no folder made for them"
     time.sleep(0.5)
     assert not [pid for pid in started + sclang if Path(f"/proc/{pid}").exists()], "sclang was stopped"

@@ -37,8 +37,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -194,9 +192,7 @@ def render(script: Script, name: str, out: Path, breath_sounds: Path | None = No
     if plot and not can_plot():
         raise takes.TakeError(PLOT_MISSING)
     takes.find_sc_dir()
-    takes.check_output_dir(out)
-    work = Path(tempfile.mkdtemp(dir=out, prefix=".breather-dialogue-"))
-    try:
+    with takes.work_folder(out, ".breather-dialogue-") as work:
         turns = []
         for i, turn in enumerate(script.turns):
             path = work / f"turn-{i}.txt"
@@ -224,8 +220,6 @@ def render(script: Script, name: str, out: Path, breath_sounds: Path | None = No
             path.replace(target)
             placed.append(target)
         return placed
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
 
 
 def _finish(work: Path, script: Script, name: str, plot: bool) -> list[Path]:

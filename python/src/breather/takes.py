@@ -214,6 +214,25 @@ def check_output_dir(out: Path) -> None:
         raise TakeError(f"cannot write to {out}: {error.strerror or error}", 2) from None
 
 
+@contextlib.contextmanager
+def work_folder(out: Path, prefix: str) -> Iterator[Path]:
+    """A work folder inside `out` (made if it is not there: check_output_dir), removed at the
+    end with all it holds. When what runs inside fails, an `out` made here goes too if it is
+    empty: a failed take leaves nothing behind, not even the folder it was to go in."""
+    made = not out.exists()
+    check_output_dir(out)
+    work = Path(tempfile.mkdtemp(dir=out, prefix=prefix))
+    failed = True
+    try:
+        yield work
+        failed = False
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+        if failed and made:
+            with contextlib.suppress(OSError):  # something else was put in it meanwhile
+                out.rmdir()
+
+
 def _move_into_place(out: Path, paths: list[Path]) -> list[Path]:
     placed = []
     for path in paths:
@@ -251,9 +270,7 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
     if plot:
         _check_plotting()
     find_sc_dir()
-    check_output_dir(out)
-    work = Path(tempfile.mkdtemp(dir=out, prefix=".breather-render-"))
-    try:
+    with work_folder(out, ".breather-render-") as work:
         port = sidecar_port or free_port()
         jobs = []
         for i, (_, text) in enumerate(texts):
@@ -282,8 +299,6 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
         except OSError as error:  # a full disk, most likely
             raise TakeError(f"cannot write the take into {out}: {error.strerror or error}", 2) from None
         return _move_into_place(out, [path for paths in finished for path in paths])
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
 
 
 def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, limit: float, sizes: list[int],
@@ -392,9 +407,7 @@ def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED) -> 
     gives the live take the groups and breaths of the offline one."""
     _check_plotting()
     find_sc_dir()
-    check_output_dir(out)
-    work = Path(tempfile.mkdtemp(dir=out, prefix=f".{name}-demo-"))
-    try:
+    with work_folder(out, f".{name}-demo-") as work:
         env = {"BREATHER_TEXT_FILE": str(work / "text.txt"), "BREATHER_SERVER_PORT": str(free_port()),
                "BREATHER_SIDECAR_PORT": str(free_port()), "BREATHER_SEED": str(seed)}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
@@ -410,5 +423,3 @@ def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED) -> 
         if summary:
             print(f"breather: {summary.group(1)}")
         return _move_into_place(out, files)
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
