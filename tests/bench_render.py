@@ -16,8 +16,8 @@ Measured 2026-12-15 on 2 cores of a machine whose speed drifted by up to 1.4x wi
 with the offline take's sclang starting without the server's SynthDefs, the character built
 while the first group is spoken, num2words and pyphen imported at first use and the take's
 files written faster: 1 min, 25.8x to 32.6x with --no-plot and 12.7x to 20.1x with the plot
-(the limit of all the work 35x to 44x: 2.5 to 3.1 s of CPU); 20 min, 168.7x to 198.3x with
---no-plot and 71x to 97x with the plot (limits: NRT 296x to 365x, 3.0 to 3.6 s of scsynth;
+(the limit of all the work 35x to 44x: 2.5 to 3.1 s of CPU); 20 min, 125.7x to 198.3x with
+--no-plot and 58x to 97x with the plot (limits: NRT 296x to 365x, 3.0 to 3.6 s of scsynth;
 all the work 178x to 248x, 8.7 to 12.1 s of CPU; espeak-ng over 900x). Against the render
 before these changes, in turn on one machine (farm-bench, cold cache, --no-plot): wall time
 0.81 of it on 1 min, 0.82 on 20 min. On two cores neither goal is within the limit of all
