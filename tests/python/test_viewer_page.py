@@ -67,9 +67,11 @@ def test_a_plain_frame_is_drawn_at_once_and_a_tagged_one_at_its_tag(page, viewer
     assert wait_until(lambda: counter_is(page, "hold", 2), 3)
     drawn = shown(page, "hold")
     clock = page.evaluate("window.breather.clock")
-    due = tag * 1000 - clock["offset"]
+    due = tag * 1000 - drawn["offset"]
     assert drawn["tag"] == pytest.approx(tag, abs=1e-6)
-    assert drawn["due"] == pytest.approx(due, abs=5), "the tag on the page's clock (the offset is re-measured)"
+    assert clock["synced"] and drawn["due"] == pytest.approx(due, abs=1e-3), "the tag on the page's clock"
+    # The offset is re-measured every PING_EVERY_MS: by now it may have moved, a little.
+    assert drawn["offset"] == pytest.approx(clock["offset"], abs=50)
     # Shown at the first refresh after its tag: never before, within a few refreshes after.
     assert 0 <= drawn["shown"] - due < 100, drawn
     stats = page.evaluate("window.breather.stats.hold")

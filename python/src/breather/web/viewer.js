@@ -3,7 +3,8 @@
 //
 // window.breather, for tests and users:
 //   frames[name]    the frame drawn last: counter, time, lung, thorax, abdomen, neck, nostril,
-//                   mouth, state (a label), tag (Unix s or null), due and shown (page ms)
+//                   mouth, state (a label), tag (Unix s or null), due and shown (page ms),
+//                   offset (the clock's offset when it came, that its tag was mapped with)
 //   states[name]    the last state event shown: state, time, tag
 //   subtitles[name] the text of the breath group being spoken ("" when none)
 //   stats[name]     received, shown, drawn, skipped (shown, then superseded before a refresh),
@@ -103,7 +104,7 @@
       else due = mapped;  // passed already: shown at the next refresh
     }
     if (msg.kind === "frame") c.stats.received++;
-    msg.due = due; msg.arrived = now;
+    msg.due = due; msg.arrived = now; msg.offset = breather.clock.offset;
     let i = queue.length;  // messages come mostly in order: insert from the end, stably
     while (i > 0 && queue[i - 1].due > due) i--;
     queue.splice(i, 0, msg);
@@ -216,6 +217,7 @@
     breather.frames[c.name] = {
       counter: f.counter, time: f.time, lung: f.lung, thorax: f.thorax, abdomen: f.abdomen, neck: f.neck,
       nostril: f.nostril, mouth: f.mouth, state, tag: finite(f.tag) ? f.tag : null, due: f.due, shown: f.shown,
+      offset: f.offset,
     };
   }
 
