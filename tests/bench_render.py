@@ -95,5 +95,6 @@ def main() -> None:
                       f"{audio / (work / cores()):.0f}x ({work:.1f} s of CPU / {cores()} cores); "
                       f"peak RSS {run.rss_kb / 1024:.0f} MiB", flush=True)
 
+
 if __name__ == "__main__":
     main()

@@ -12,16 +12,19 @@ the tree: ``breather render`` starts it.)
 
 from __future__ import annotations
 
-import os
 import random
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
 from typing import NamedTuple
 
 HERE = Path(__file__).parent
-CLOCK_TICKS = os.sysconf("SC_CLK_TCK")  # the unit of /proc/PID/stat's times
+sys.path.insert(0, str(HERE / "python"))  # procstat, shared with the crowd test
+
+from procstat import process_stats  # noqa: E402
+
 GENRES = HERE / "python" / "data" / "genres"
 WORDS_PER_MINUTE = 150
 # Plain words that fit anywhere well enough for TTS: the swap changes the sound of the group.
@@ -52,21 +55,13 @@ def long_text(minutes: float) -> str:
     return "\n\n".join(parts) + "\n"
 
 
-def tree_pids(root: int) -> list[int]:
-    """A process and all its descendants, from /proc."""
-    parents: dict[int, int] = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                stat = Path(f"/proc/{entry}/stat").read_text()
-            except OSError:
-                continue
-            parents[int(entry)] = int(stat.rsplit(")", 1)[1].split()[1])
+def tree_pids(root: int, stats: dict[int, tuple[str, int, float]]) -> list[int]:
+    """A process and all its descendants, among `stats` (process_stats)."""
     found = []
-    for pid in parents:
+    for pid in stats:
         p = pid
         while p > 1 and p != root:
-            p = parents.get(p, 1)
+            p = stats[p][1] if p in stats else 1
         if p == root:
             found.append(pid)
     return found
@@ -89,17 +84,6 @@ def tree_memory_kb(pids: list[int]) -> tuple[int, int]:
     return rss, pss
 
 
-def cpu_seconds(pid: int) -> tuple[str, float] | None:
-    """A process's name and the CPU seconds (user and system) it has used so far."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    name, fields = stat.split("(", 1)[1].rsplit(")", 1)
-    user, system = fields.split()[11:13]
-    return name, (int(user) + int(system)) / CLOCK_TICKS
-
-
 class Measured(NamedTuple):
     wall: float  # seconds
     rss_kb: int  # the peak sum over the process tree
@@ -119,11 +103,12 @@ def run_measured(command: list[str], env: dict[str, str]) -> Measured:
     def sample() -> None:
         nonlocal peak_rss, peak_pss
         while proc.poll() is None:
-            pids = tree_pids(proc.pid)
+            stats = process_stats()
+            pids = tree_pids(proc.pid, stats)
             rss, pss = tree_memory_kb(pids)
             peak_rss, peak_pss = max(peak_rss, rss), max(peak_pss, pss)
             for pid in pids:
-                last_cpu[pid] = cpu_seconds(pid) or last_cpu.get(pid, ("?", 0.0))
+                last_cpu[pid] = stats[pid][0], stats[pid][2]
             time.sleep(0.05)
 
     sampler = threading.Thread(target=sample)

@@ -13,7 +13,6 @@ and what sclang printed (its counts, the server's CPU, the sidecar's reply times
 
 from __future__ import annotations
 
-import os
 import re
 import socket
 import tempfile
@@ -23,6 +22,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from procstat import cpu_seconds
 from sclang import ROOT, start_sclang
 
 from breather.mirror import timed_messages
@@ -30,7 +30,6 @@ from breather.takes import free_port
 
 RATE = 60  # frames a second, the mirror's default
 RECEIVE_BUFFER = 32 * 1024 * 1024  # 128 characters' frames for a second or more, should this thread stall
-CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 
 
 def crowd_texts(count: int, words: int) -> list[str]:
@@ -48,12 +47,6 @@ def udp_drops(port: int) -> int:
         if int(fields[1].rsplit(":", 1)[1], 16) == port:
             return int(fields[-1])
     return -1
-
-
-def cpu_seconds(pid: int) -> float:
-    """User and system CPU time a process has used (from /proc)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
 
 
 @dataclass

@@ -76,15 +76,13 @@ class Frame(NamedTuple):
 FRAME_COLUMNS = list(Frame._fields)
 # A row of NAME-frames.csv, a Frame's fields in their order: times and values with six decimals.
 FRAME_ROW = "%.6f,%s," + ",".join(["%.6f"] * 6) + ",%d\n"
-# Rows formatted and written at a time.
-FRAME_ROWS = 4096
 
 
 # A 16-bit sample n is n / PCM16_SCALE as a float (libsndfile's reading, and soundfile's).
 PCM16_SCALE = 32768
 # Sample frames read from a file at a time: about 2 MB of stereo float32.
 BLOCK_FRAMES = 1 << 18
-# Control frames made into Frames at a time (as Python objects, about 4 MB).
+# Control frames made into Frames (as Python objects, about 4 MB), or rows of NAME-frames.csv, at a time.
 FRAME_BLOCK = 1 << 14
 FRAME_VALUES = len(MIRROR_VALUES)  # lung, thorax, abdomen, neck, nostril, mouth, state
 # The columns of minimum and maximum a plot's waveform (and, past twice as many frames, its
@@ -130,9 +128,12 @@ class Sound:
             return np.asarray(self._array[start:stop, :self.channels])
         if stop <= start:
             return np.zeros((0, self.channels), np.float32)
+        return self._read(start, stop, "float32")
+
+    def _read(self, start: int, stop: int, dtype: str) -> np.ndarray:
         with soundfile.SoundFile(str(self.path)) as f:
             f.seek(start)
-            data: np.ndarray = f.read(stop - start, dtype="float32", always_2d=True)
+            data: np.ndarray = f.read(stop - start, dtype=dtype, always_2d=True)
         return data[:, :self.channels]
 
     def mean_square(self, start: int, stop: int) -> float:
@@ -140,12 +141,8 @@ class Sound:
         as of ``self[start:stop]`` in float64. A 16-bit file's window is read as its integers
         and squared and summed in int64: exact, so the same figure, in a quarter of the time."""
         if self._array is not None or not self._pcm16:
-            window = np.asarray(self[start:stop], dtype=np.float64)
-            return float(np.mean(window * window))
-        with soundfile.SoundFile(str(self.path)) as f:
-            f.seek(start)
-            data: np.ndarray = f.read(stop - start, dtype="int16", always_2d=True)
-        values = data[:, :self.channels].astype(np.int64).ravel()
+            return stats.mean_square(self[start:stop])
+        values = self._read(start, stop, "int16").astype(np.int64).ravel()
         return float(np.dot(values, values)) / PCM16_SCALE ** 2 / values.size
 
     def blocks(self, start: int = 0, stop: int | None = None, size: int = BLOCK_FRAMES) -> Iterator[np.ndarray]:
@@ -330,10 +327,10 @@ def read_frames_tsv(path: Path) -> list[Frame]:
 
 
 def write_frames_csv(out: io.TextIOBase | Any, frames: Iterable[Frame]) -> None:
-    """NAME-frames.csv into `out`, FRAME_ROWS rows at a time: FRAME_COLUMNS, times and values with six decimals."""
+    """NAME-frames.csv into `out`, FRAME_BLOCK rows at a time: FRAME_COLUMNS, times and values with six decimals."""
     out.write(",".join(FRAME_COLUMNS) + "\n")
     rows = iter(frames)
-    while chunk := list(itertools.islice(rows, FRAME_ROWS)):
+    while chunk := list(itertools.islice(rows, FRAME_BLOCK)):
         out.write("".join(map(FRAME_ROW.__mod__, chunk)))
 
 

@@ -64,7 +64,7 @@ TIME_DIGITS = 6
 MIN_GROUPS_FOR_R = 3
 
 
-class SoundFile(Protocol):
+class FileSound(Protocol):
     """``report.Sound``: a take's sound in a file, read a window at a time, so that a long
     take's statistics need no more memory than a short one's."""
 
@@ -73,8 +73,14 @@ class SoundFile(Protocol):
     def mean_square(self, start: int, stop: int) -> float: ...
 
 
-# A take's sound, frames x channels: an array, or a SoundFile.
-Samples = np.ndarray | SoundFile
+# A take's sound, frames x channels: an array, or a FileSound.
+Samples = np.ndarray | FileSound
+
+
+def mean_square(window: Any) -> float:
+    """The mean of the squares of a window of samples (frames x channels), in float64."""
+    values = np.asarray(window, dtype=np.float64)
+    return float(np.mean(values * values))
 
 
 def ends_at_punctuation(text: str, following: str | None) -> bool:
@@ -136,12 +142,8 @@ def rms(audio: Samples, sample_rate: int, start: float, end: float) -> float | N
     first, last = max(0, round(start * sample_rate)), min(len(audio), round(end * sample_rate))
     if last <= first:
         return None
-    if isinstance(audio, np.ndarray):
-        window = np.asarray(audio[first:last], dtype=np.float64)
-        mean_square = float(np.mean(window * window))
-    else:
-        mean_square = audio.mean_square(first, last)
-    return max(RMS_FLOOR, math.sqrt(mean_square))
+    square = mean_square(audio[first:last]) if isinstance(audio, np.ndarray) else audio.mean_square(first, last)
+    return max(RMS_FLOOR, math.sqrt(square))
 
 
 def breath_to_speech_db(groups: Sequence[dict[str, Any]], audio: Samples, sample_rate: int) -> float | None:
