@@ -1,7 +1,7 @@
 """Benchmark: how well Breather's word ends (interrupt(\\word), interrupt(\\now)) are estimated.
 
 Breather estimates where each word of a breath group ends by syllable share
-(BreathPlanner.wordEnds in sc/Breather/classes/BreathPlanner.sc, mirrored here): the
+(BreathPlanner.wordEnds in sc/Breather/classes/planner/BreathPlanner.sc, mirrored here): the
 group's speech, from its first to its last voiced sample, is shared out over its words by
 their vowel groups (a digit counts one). This renders clauses of the test prose with the
 sidecar's own engine (espeak-ng through pyttsx3, at the default rate) and takes espeak-ng's

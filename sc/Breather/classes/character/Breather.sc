@@ -64,8 +64,9 @@ Breather {
 
 	*prKey { |server, name| ^"%/%".format(server.name, name).asSymbol }
 
-	// The folder of the quark (sc/Breather), and of the whole checkout above it.
-	*quarkDir { ^this.filenameSymbol.asString.dirname.dirname }
+	// The folder of the quark (sc/Breather: this file is classes/character/Breather.sc in
+	// it), and of the whole checkout above it.
+	*quarkDir { ^this.filenameSymbol.asString.dirname.dirname.dirname }
 
 	*rootDir { ^this.quarkDir.dirname.dirname }
 
