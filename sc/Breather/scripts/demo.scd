@@ -53,12 +53,11 @@ Routine {
 	buf.free;
 	b.mirror.removeDependant(watcher);
 	frames.close;
-	file = File(work +/+ "timeline.tsv", "w");
-	file.write("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n");
+	file = File(work +/+ BreatherRender.timelineFile, "w");
+	file.write(BreatherRender.timelineHeader);
 	b.history.do { |g, i|
-		file.write([i, g[\start], g[\end], g[\inspiration] - recStart, g[\time] - recStart, g[\time] - recStart,
-			g[\time] + g[\duration] - recStart, g[\volume], g[\status]].collect { |x|
-			if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n");
+		file.write(BreatherRender.timelineRow([i, g[\start], g[\end], g[\inspiration] - recStart, g[\time] - recStart,
+			g[\time] - recStart, g[\time] + g[\duration] - recStart, g[\volume], g[\status]]));
 	};
 	file.close;
 	"DEMO-OK % groups, % held breaths, % late".format(b.history.size, b.holds, b.lateGroups).postln;

@@ -12,27 +12,23 @@ it on the breath out, while the control signals and events are mirrored to any O
 
 This class checks what a user gives it, keeps the registry of characters (one name per
 server), and wires the parts together; it keeps the parts' state in none of its own fields.
+Its settings (voice, lang, markers, style, seed) are a BreatherSettings, its glides and
+morphs a BreatherGlides; routing and the control buses are the rig's, the default breath
+sounds BreatherTakes'.
 */
 Breather {
-	classvar <all, version, defaultSounds;
+	classvar <all, version;
 	// The latency when the server has none: SuperCollider's own default.
 	classvar <defaultLatency = 0.2;
-	var <server, <name, <params, <sidecar, <rig, <mirror, <ledger, <life, <machine, <epoch;
-	var <latency, <voice = "", <markers = "", <lang = "", <style, <seed, sounds, midi, <published;
-	// lead: seconds from a `say` (to an idle character) to its first inspiration, in
-	// logical time; glides: low-level key -> [from, start, end] (glide, morph).
-	var <lead = 0, glides, glideTicking = false;
-	// Which parameters glide (glide): each is a low-level key it moves.
-	classvar <glideKeys;
+	var <server, <name, <params, <sidecar, <rig, <mirror, <ledger, <life, <machine, <glides;
+	var <latency, <settings, sounds, midi, <published;
+	// Seconds from a `say` (to an idle character) to its first inspiration, in logical time.
+	var <lead = 0;
 
-	*initClass {
-		all = IdentityDictionary.new;
-		glideKeys = IdentityDictionary[
-			\speakingLoudness -> [\speakingLoudness],
-			\amplitudeNeckMotion -> [\amplitudeNeckMotion],
-			\amplitudeBreathingSound -> [\amplitudeSoundNose, \amplitudeSoundMouth]
-		];
-	}
+	*initClass { all = IdentityDictionary.new }
+
+	// The parameters that glide (glide).
+	*glideKeys { ^BreatherGlides.keys }
 
 	*new { |server, name = \breather, params, sidecarPort, action|
 		var key;
@@ -64,8 +60,7 @@ Breather {
 
 	*prKey { |server, name| ^"%/%".format(server.name, name).asSymbol }
 
-	// The folder of the quark (sc/Breather: this file is classes/character/Breather.sc in
-	// it), and of the whole checkout above it.
+	// The quark (sc/Breather; this file is its classes/character/Breather.sc), and the checkout.
 	*quarkDir { ^this.filenameSymbol.asString.dirname.dirname.dirname }
 
 	*rootDir { ^this.quarkDir.dirname.dirname }
@@ -75,8 +70,7 @@ Breather {
 
 	*loadSynthDefs { |server| BreatherSynthDefs.load(server) }
 
-	// A crowd on one server: `options` (a ServerOptions, before the boot) with room for
-	// `characters` characters. Returns the options.
+	// Room for a crowd on one server, in `options` before the boot (BreatherRig).
 	*prepareOptions { |options, characters|
 		if(options.isKindOf(ServerOptions).not) {
 			Error("Breather.prepareOptions: give a ServerOptions, not %".format(options.asCompileString)).throw
@@ -89,27 +83,22 @@ Breather {
 
 	// Render a take offline: see BreatherRender.
 	*render { |text, path, params, action, sidecarPort, style, seed, breathSounds|
-		^BreatherRender.render(text, path, params, action, sidecarPort, style, seed, breathSounds ? defaultSounds)
+		^BreatherRender.render(text, path, params, action, sidecarPort, style, seed, breathSounds ? BreatherTakes.defaultSounds)
 	}
 
-	// In-breath recordings for every character (BreathSounds: a folder of nose* and mouth*
-	// files): those made later, and at once those running with the default set. nil goes
-	// back to the checkout's own. Throws, and changes nothing, when the folder will not do.
+	// The default in-breaths (BreatherTakes.loadDefault), at once for the characters that play them.
 	*loadBreathSounds { |path|
-		var loaded = path !? { BreathSounds.from(path) };
-		defaultSounds = loaded;
+		var loaded = BreatherTakes.loadDefault(path);
 		all.do { |character| if(character.prUsesDefaultSounds) { character.prLoadSounds(nil) } };
 		^loaded
 	}
 
-	*breathSounds { ^defaultSounds ? BreathSounds.default }
+	*breathSounds { ^BreatherTakes.defaultSounds }
 
-	// Characters take turns ([[ada, "Are you coming?"], [bob, "In a minute."]]), each
-	// breathing in before it answers (BreatherConversation). Returns the conversation, playing.
+	// Characters take turns, each breathing in before it answers (BreatherConversation).
 	*converse { |turns, overlap = 0| ^BreatherConversation(turns, overlap).play }
 
-	// The sidecar's voices, as Events (id, name, languages). Runs `breather voices`: sclang
-	// waits for it (about a second).
+	// The sidecar's voices, as Events; sclang waits for `breather voices` (about a second).
 	*voices { ^BreatherSidecar.voices }
 
 	// A control window for every character (BreatherGui).
@@ -120,16 +109,18 @@ Breather {
 		name = argName;
 		params = argParams;
 		sidecar = argSidecar;
-		style = BreatherProtocol.defaultStyle;
 		latency = server.latency ? defaultLatency;
-		seed = BreathVariation.seedFor(name);
+		settings = BreatherSettings(BreathVariation.seedFor(name));
+		glides = BreatherGlides({ |time|
+			if(this.ready and: { rig.control.notNil }) {
+				machine.sendAt(time, BreathPlanner.glideMessages(this.lowLevelAt(time), rig.ids))
+			}
+		});
 		rig = BreatherRig(server);
 		mirror = BreatherMirror(name, server);
 		ledger = BreatherLedger(server, sidecar, name);
-		ledger.requestArgs = { |entry, offset|
-			BreathPlanner.groupRequestArgs(entry[\id], offset, this.lowLevel, markers, lang, voice, style, entry[\serial])
-		};
-		machine = BreatherStateMachine(this);
+		ledger.requestArgs = { |entry, offset| settings.groupRequestArgs(entry[\id], offset, this.lowLevel, entry[\serial]) };
+		machine = BreatherStateMachine(server, rig, ledger, this);
 		ledger.onReady = { |group| machine.groupReady(group) };
 		ledger.onDropped = { machine.textDropped };
 		all[this.class.prKey(server, name)] = this;
@@ -154,33 +145,15 @@ Breather {
 
 	state { ^machine.state }
 
-	// The low-level parameters the planner works from: Equation 1's, the placement style and
-	// the seed, with any glide or morph where it has got to.
+	// Time zero of its frames and events (logical time), from its first start.
+	epoch { ^life.epoch }
+
+	// The planner's low-level parameters (BreatherSettings.lowLevel), glides where they have got to.
 	lowLevel { ^this.lowLevelAt(Main.elapsedTime) }
 
-	lowLevelAt { |time|
-		var low = params.lowLevel.put(\style, style).put(\seed, seed);
-		glides !? {
-			glides.keysValuesDo { |key, g|
-				var f = (time - g[1]) / (g[2] - g[1]).max(1e-9);
-				if(f < 1) { low[key] = this.class.prBlend(key, g[0], low[key], f.clip(0, 1)) };
-			};
-		};
-		^low
-	}
+	lowLevelAt { |time| ^glides.apply(settings.lowLevel(params), time) }
 
-	*prBlend { |key, from, to, f|
-		var spec = BreathParams.specs[key];
-		if(from.isNumber.not or: { to.isNumber.not }) { ^to };
-		// Exponential parameters (loudness, rates, lengths) glide by ratios, the others linearly.
-		^if(spec.notNil and: { spec.warp.isKindOf(ExponentialWarp) } and: { from > 0 } and: { to > 0 }) {
-			from * ((to / from) ** f)
-		} { from + ((to - from) * f) }
-	}
-
-	// Seconds from `say` to the first inspiration: 0 (at once, on an estimated plan that the
-	// group corrects when it comes) or up to 2 (BreatherStateMachine.startLead, 0.25, lets the
-	// first group come back before the breath).
+	// 0 breathes in at once, on an estimate; BreatherStateMachine.startLead waits for the first group.
 	lead_ { |seconds|
 		if(seconds.isNumber.not or: { seconds.isNaN } or: { seconds < 0 } or: { seconds > 2 }) {
 			Error("Breather.lead: give seconds, 0..2, not %".format(seconds.asCompileString)).throw
@@ -188,47 +161,29 @@ Breather {
 		lead = seconds;
 	}
 
-	// Glide `name` to `value` over `seconds`: speakingLoudness (the speech's gain, and the
-	// breaths' from one breath to the next), amplitudeNeckMotion (the neck, on the server)
-	// and amplitudeBreathingSound (each breath's level, breath by breath). The new value
-	// shapes the groups (lengthUtterance follows speakingLoudness) from the next group on,
-	// as with `set`.
+	// The value shapes the groups from the next one on, as with `set`; the sound glides now.
 	glide { |name, value, seconds|
 		var keys, now = Main.elapsedTime, from;
 		this.prCheckUsable("glide");
-		if(name.isKindOf(Symbol).not and: { name.isKindOf(String).not }) {
-			Error("Breather.glide: give a parameter's name, not %".format(name.asCompileString)).throw
-		};
-		keys = glideKeys[name.asSymbol];
-		if(keys.isNil) {
-			Error("Breather.glide: % does not glide; these do: %; set the others with set (they apply from the next group)"
-				.format(name.asCompileString, glideKeys.keys.asArray.sort)).throw
-		};
-		this.prCheckSeconds("glide", seconds);
+		keys = BreatherGlides.keysOf(name);
+		BreatherGlides.checkSeconds("glide", seconds);
 		from = this.lowLevelAt(now);
 		params.set(name.asSymbol, value);  // checks the value; throws and changes nothing
-		keys.do { |key| this.prGlides[key] = [from[key], now, now + seconds] };
-		this.prTickGlides(now);
+		glides.glide(keys, from, seconds, now);
 	}
 
-	// From preset (or BreathParams) `from` to `to` over `seconds`: every parameter moves,
-	// the body's amplitudes and the speech's gain continuously, the shape of the groups
-	// (lengths, budgets, rates) at each group, from where the morph has got to. The
-	// character's params become `to`: a `set` during the morph changes where it goes.
+	// Every parameter moves from preset `from` to `to`; the params become `to` at once.
 	morph { |from, to, seconds|
-		var now = Main.elapsedTime, a, b, low;
+		var now = Main.elapsedTime, a, b;
 		this.prCheckUsable("morph");
 		a = this.prPresetParams(from);
 		b = this.prPresetParams(to);
-		this.prCheckSeconds("morph", seconds);
-		low = a.lowLevel;
-		glides = IdentityDictionary.new;
-		low.keysValuesDo { |key, value| if(value.isNumber) { glides[key] = [value, now, now + seconds] } };
+		BreatherGlides.checkSeconds("morph", seconds);
+		glides.morph(a.lowLevel, seconds, now);
 		this.prSetParams(b);
-		this.prTickGlides(now);
 	}
 
-	gliding { ^glides.notNil and: { glides.notEmpty } }
+	gliding { ^glides.gliding }
 
 	holds { ^machine.holds }
 
@@ -236,25 +191,12 @@ Breather {
 
 	groupsSpoken { ^machine.groupsSpoken }
 
-	// Queue `text`. quant (as Patterns take it: a number of beats, [quant, phase,
-	// timingOffset] or a Quant) puts its first inspiration on that grid of `clock`
-	// (TempoClock.default), on the server to the sample.
+	// `quant` puts the first inspiration on the grid of `clock` (BreatherStateMachine.checkQuant).
 	say { |text, quant, clock|
 		var entry;
 		this.prCheckUsable("say");
-		if(quant.notNil and: { quant.isNumber.not and: { quant.isKindOf(Quant).not }
-			and: { quant.isArray.not or: { quant.every(_.isNumber).not } } }) {
-			Error("Breather.say: quant must be a number of beats, [quant, phase, timingOffset] or a Quant, not %"
-				.format(quant.asCompileString)).throw
-		};
-		quant = quant !? { quant.asQuant };
-		if(quant.notNil and: { quant.quant.isNaN or: { quant.quant.abs == inf } }) {
-			Error("Breather.say: quant must be finite, not %".format(quant.quant)).throw
-		};
-		clock = clock ? TempoClock.default;
-		if(clock.isKindOf(TempoClock).not) {
-			Error("Breather.say: clock must be a TempoClock, not %".format(clock.asCompileString)).throw
-		};
+		quant = BreatherStateMachine.checkQuant(quant);
+		clock = BreatherStateMachine.checkClock(clock);
 		if(text.isKindOf(String).not) {
 			Error("Breather.say: give a String, not %".format(text.asCompileString)).throw
 		};
@@ -270,38 +212,19 @@ Breather {
 		machine.pump;
 	}
 
-	// Stop the text being spoken: \now (a fade of BreathPlanner.interruptFade, then the lung
-	// falls back to rest), at the end of the current \word, or of the current \group. Texts
-	// queued after it go on. Returns what was not spoken, an Event (textId, text, offset:
-	// the byte where it begins, remainder: the string from there, when, time), also sent to
-	// dependants as \interrupted and to the mirror's clients as /interrupted [textId,
-	// offset, remainder]; nil when nothing was being said.
+	// Returns what was not spoken (BreatherLedger.interruptReport), or nil.
 	interrupt { |when = \now|
-		var report, entry;
+		var report;
 		this.prCheckUsable("interrupt");
 		if([\now, \word, \group].includes(when).not) {
 			Error("Breather.interrupt: when must be \\now, \\word or \\group, not %".format(when.asCompileString)).throw
 		};
-		report = if(this.ready) { machine.interrupt(when) } {
-			entry = ledger.entries.first;
-			entry !? {
-				ledger.dropText(entry);
-				(textId: entry[\id], text: entry[\string], offset: entry[\offset],
-					remainder: entry[\string].copyToEnd(entry[\offset]), when: when, time: nil)
-			}
-		};
-		report !? {
-			mirror.sendEvent("interrupted", [report[\textId], report[\offset], report[\remainder]], 0);
-			this.changed(\interrupted, report);
-		};
+		report = if(this.ready) { machine.interrupt(when) } { ledger.dropFirst(when) };
+		report !? { this.announce(\interrupted, [report[\textId], report[\offset], report[\remainder]], 0, report) };
 		^report
 	}
 
-	// The rest of the group being spoken fades out (BreathPlanner.interruptFade), and the
-	// next group of the text (or the next text) follows at once; while breathing in for a
-	// group, that group is skipped whole. Returns what was skipped, an Event (textId, offset,
-	// skipped), also sent to dependants as \skipped; nil when no group was being spoken or
-	// breathed for (BreatherStateMachine.skip).
+	// Returns what was skipped (BreatherStateMachine.skip), or nil.
 	skip {
 		var skipped;
 		this.prCheckUsable("skip");
@@ -311,8 +234,7 @@ Breather {
 		^skipped
 	}
 
-	// The texts queued and not yet begun go; the one being spoken finishes. Returns their
-	// strings.
+	// The texts not yet begun go (their strings are returned); the one being spoken finishes.
 	clear {
 		this.prCheckUsable("clear");
 		^ledger.clearQueue.collect(_[\string])
@@ -323,15 +245,14 @@ Breather {
 	set { |... pairs|
 		this.prCheckUsable("set");
 		params.set(*pairs);  // checks every pair first; throws on unknown names
-		// A value set ends its glide.
-		glides !? { pairs.pairsDo { |key| (glideKeys[key.asSymbol] ? [key.asSymbol]).do { |k| glides.removeAt(k) } } };
+		glides.end(pairs[0, 2..]);  // a value set ends its glide
 	}
 
 	// Another set of parameters, from the next breath group on.
 	params_ { |newParams|
 		this.prCheckUsable("params_");
 		newParams = BreathParams.from(newParams);
-		glides = nil;
+		glides.clear;
 		this.prSetParams(newParams);
 	}
 
@@ -344,21 +265,31 @@ Breather {
 
 	preset { |presetName ... pairs| this.params = BreathParams.preset(presetName, *pairs) }
 
-	markers_ { |string| markers = BreatherProtocol.checkMarkers(string); this.prParamsChanged }
+	// The settings (BreatherSettings), each checked, from the next group on.
+	voice { ^settings.voice }
 
-	lang_ { |string| lang = this.prCheckWord(string, "lang"); this.prParamsChanged }
+	voice_ { |string| settings.voice = string; this.prParamsChanged }
 
-	voice_ { |string| voice = this.prCheckWord(string, "voice"); this.prParamsChanged }
+	lang { ^settings.lang }
 
-	// Where breaths are placed, from the next group on: \reading (the default), \spontaneous or \paper.
-	style_ { |name| style = BreatherProtocol.checkStyle(name); this.prParamsChanged }
+	lang_ { |string| settings.lang = string; this.prParamsChanged }
 
-	// The seed of the breaths' variation (BreathVariation), from the next group on.
-	seed_ { |value| seed = BreathVariation.checkSeed(value); this.prParamsChanged }
+	markers { ^settings.markers }
 
-	// The in-breath recordings this character plays: a BreathSounds, or a folder of them;
-	// nil for the set all characters share (Breather.loadBreathSounds). A folder that will not
-	// do throws at once; one the server cannot read is posted and the old sounds stay.
+	markers_ { |string| settings.markers = string; this.prParamsChanged }
+
+	// Where breaths are placed: \reading (the default), \spontaneous or \paper.
+	style { ^settings.style }
+
+	style_ { |name| settings.style = name; this.prParamsChanged }
+
+	// The seed of the breaths' variation (BreathVariation).
+	seed { ^settings.seed }
+
+	seed_ { |value| settings.seed = value; this.prParamsChanged }
+
+	// A BreathSounds or a folder of them; nil for the default set. One the server cannot read
+	// is posted, and the old sounds stay.
 	breathSounds_ { |value|
 		var loaded = value !? { BreathSounds.from(value) };
 		this.prCheckUsable("breathSounds_");
@@ -377,8 +308,7 @@ Breather {
 		};
 	}
 
-	// Mirror frames and events to a client, in a format (BreatherFormat) and with a mapping
-	// (BreatherMapping) of its own; returns the NetAddr.
+	// Frames and events to a client, in a format (BreatherFormat) and mapping of its own.
 	addClient { |netAddr, format = \breather, mapping|
 		this.prCheckUsable("addClient");
 		^mirror.addClient(netAddr, format, mapping)
@@ -386,9 +316,7 @@ Breather {
 
 	removeClient { |netAddr| mirror.removeClient(netAddr) }
 
-	// Publish what a client of `format` (and `mapping`) gets over OSCQuery: the tree at
-	// http://127.0.0.1:port/, advertised as _oscjson._tcp (BreatherOSCQuery). Replaces an
-	// earlier publish; returns the BreatherOSCQuery. A bad port, format or mapping throws.
+	// The tree a client of `format` gets, over OSCQuery (BreatherOSCQuery), in place of an earlier one.
 	publish { |port, format = \values, mapping|
 		var made;
 		this.prCheckUsable("publish");
@@ -404,28 +332,26 @@ Breather {
 
 	clients { ^mirror.clients.copy }
 
-	// Seconds from a bundle's logical time to when the server acts on it; the mirror's time tags go with it.
+	// Seconds from a bundle's logical time to the server's; the mirror's time tags follow.
 	latency_ { |seconds| latency = seconds; mirror.latency = seconds }
 
 	frameRate { ^rig.frameRate }
 
 	frameRate_ { |rate|
-		if(rate.isNumber.not or: { rate <= 0 } or: { rate > 1000 }) {
-			Error("Breather.frameRate: give frames per second, 0 < rate <= 1000, not %".format(rate)).throw
+		var now;
+		rig.frameRate = rate;  // checks it
+		if(this.ready) {
+			now = machine.now;
+			rig.restartMirror(now, latency);
+			mirror.listen(rig.mirrorSynth.nodeID, rig.frameRate, now);
 		};
-		rig.frameRate = rate;
-		if(this.ready) { this.prRestartMirror };
 	}
 
-	// Run `func` once the character is ready, or failed to start (at once, if it is ready).
 	whenReady { |func| life.whenReady(func) }
 
-	// The control window (BreatherGui): sliders, presets, Say, the queue and a live scope.
 	gui { |bounds| ^BreatherGui(this, bounds) }
 
 	speaking { ^ledger.hasText or: { this.state != \idle } }
-
-	oscPrefix { ^"/breather/" ++ name }
 
 	controlBus { ^rig.controlBus }
 
@@ -437,119 +363,57 @@ Breather {
 
 	printOn { |stream| stream << "Breather(" << name.asCompileString << ")" }
 
-	// --- routing: where the sound goes, and the control signals as buses -------------------
+	// --- routing (BreatherRig checks it): from the next breath and group on -----------------
 
-	// The first of the two channels (or a 2-channel audio Bus) the character plays to, from
-	// the next breath and group on.
 	out { ^rig.out }
 
-	out_ { |bus| rig.out = this.prCheckOut(bus, "out") }
+	out_ { |bus| rig.out = bus }
 
-	// The breath sounds and the speech apart (stems, e.g. for effects on one only); nil
-	// follows `out`.
+	// The breath sounds and the speech apart; nil follows `out`.
 	breathOut { ^rig.breathOut }
 
-	breathOut_ { |bus| rig.breathOut = bus !? { this.prCheckOut(bus, "breathOut") } }
+	breathOut_ { |bus| rig.breathOut = bus }
 
 	speechOut { ^rig.speechOut }
 
-	speechOut_ { |bus| rig.speechOut = bus !? { this.prCheckOut(bus, "speechOut") } }
+	speechOut_ { |bus| rig.speechOut = bus }
 
-	// The stereo position, -1 (left) .. 1 (right).
 	pan { ^rig.pan }
 
-	pan_ { |position|
-		if(position.isNumber.not or: { position.isNaN } or: { position.abs > 1 }) {
-			Error("Breather.pan: give a position -1..1, not %".format(position.asCompileString)).throw
-		};
-		rig.pan = position;
-	}
+	pan_ { |position| rig.pan = position }
 
-	// One control signal as a 1-channel audio Bus: \lung, \thorax, \abdomen, \neck,
-	// \nostril, \mouth or \state (BreatherMirror.valueNames). Read it with In.ar; after a
-	// reboot of the server ask again, since the buses are taken anew.
+	// One control signal (BreatherMirror.valueNames) as a Bus; after a reboot, ask again.
 	bus { |name|
-		var index = BreatherMirror.valueNames.indexOf(name.asSymbol);
-		if(name.isKindOf(Symbol).not and: { name.isKindOf(String).not } or: { index.isNil }) {
-			Error("Breather.bus: % is not a control signal; use one of %".format(name.asCompileString, BreatherMirror.valueNames)).throw
-		};
 		if(this.ready.not) { Error("Breather.bus: % is not running (status %)".format(this.name, this.status)).throw };
-		^Bus.newFrom(rig.controlBus, index, 1)
+		^rig.bus(name)
 	}
 
 	// --- MIDI (BreatherMIDI) ----------------------------------------------------------------
 
-	// Controller `cc` on `chan` (nil for any) sets `param` through its ControlSpec.
 	mapMIDI { |param, cc, chan, src| this.prCheckUsable("mapMIDI"); ^this.midi.map(param, cc, chan, src) }
 
-	// The next controller that moves sets `param`.
 	learnMIDI { |param, chan, action| this.prCheckUsable("learnMIDI"); ^this.midi.learn(param, chan, action) }
 
 	unmapMIDI { |param| midi !? { midi.unmap(param) } }
 
-	// A note-on says the next line of `lines`.
 	mapLines { |lines, note, chan| this.prCheckUsable("mapLines"); ^this.midi.mapLines(lines, note, chan) }
 
 	midi { ^midi ?? { midi = BreatherMIDI(this) } }
 
 	// --- what its life tells it (BreatherLifecycle) ----------------------------------------
 
-	// On a running server, from a Routine: the rig and the mirror. Returns nil or what failed.
-	lifeBuild {
-		var why = rig.build(this.breathSounds, this.lowLevel, latency);
-		if(why.notNil) { ^why };
-		// Time zero of the frames and events; after a reboot, frames go on from where they were.
-		epoch = epoch ? rig.startedAt;
-		mirror.busIndex = rig.controlBus.index;
-		mirror.epoch = epoch;
-		mirror.latency = latency;
-		mirror.listen(rig.mirrorSynth.nodeID, rig.frameRate, rig.startedAt);
-		// Ready once the server runs the nodes, so that a `free` comes after them.
-		(rig.startedAt + latency + BreatherStateMachine.correctionMargin - Main.elapsedTime).max(0).wait;
-		^nil
-	}
+	lifeChanged { |status| this.announce(\status, [status, machine.now - (this.epoch ? machine.now)], 0, status) }
 
-	lifeStarted {
-		machine.becomeIdle(machine.now);
-		ledger.start;
-	}
-
-	// Cmd-. freed the nodes and cleared the clocks: stop, and wait for lifeRebuild.
-	lifeCmdPeriod {
-		// Cmd-. cleared the clocks, and with them a glide's steps: the glides end.
-		glides = nil;
-		glideTicking = false;
-		machine.reset;
-		ledger.clear;
-		ledger.freeBuffers;  // the nodes are gone already
-		mirror.pause;
-		machine.setState(\idle, machine.now);
-	}
-
-	lifeRebuild {
-		var now = machine.now;
-		// The same node IDs: the mirror goes on listening; its counter starts again.
-		rig.buildNodes(this.lowLevel, now, latency);
-		mirror.restart(now);
-		machine.becomeIdle(now);
-	}
-
-	lifeServerLost {
-		machine.reset;
-		mirror.pause;
-		rig.forget;
-		// The group being fetched was not spoken: it is asked for again after the boot.
-		ledger.serverLost;
-	}
-
-	lifeChanged { |status|
-		mirror.sendEvent("status", [status, machine.now - (epoch ? machine.now)], 0);
-		this.changed(\status, status);
+	// To the mirror's clients (`mirrorArgs`, `delay` s from now) and to the dependants (`changedArgs`).
+	announce { |what, mirrorArgs, delay ... changedArgs|
+		mirror.sendEvent(what.asString, mirrorArgs, delay);
+		this.changed(what, *changedArgs);
 	}
 
 	// Give back all that the character holds, once: from `free`, or when its start failed.
 	lifeTearDown {
 		machine.reset;
+		glides.clear;
 		params.removeDependant(this);
 		sidecar.removeDependant(this);
 		// After every bundle already on its way, so that none of them makes a node again.
@@ -575,12 +439,6 @@ Breather {
 		if(this.freed) { Error("Breather.%: % has been freed".format(what, name)).throw };
 	}
 
-	prCheckSeconds { |what, seconds|
-		if(seconds.isNumber.not or: { seconds.isNaN } or: { seconds < 0 } or: { seconds == inf }) {
-			Error("Breather.%: give the seconds it takes, a finite number >= 0, not %".format(what, seconds.asCompileString)).throw
-		};
-	}
-
 	prPresetParams { |preset|
 		^case
 		{ preset.isKindOf(BreathParams) } { preset }
@@ -588,49 +446,12 @@ Breather {
 		{ Error("Breather.morph: give a preset's name or a BreathParams, not %".format(preset.asCompileString)).throw }
 	}
 
-	prGlides { ^glides ?? { glides = IdentityDictionary.new } }
-
-	// While anything glides: a step to the server every BreathPlanner.glideStep s, in logical time.
-	prTickGlides { |time|
-		if(glideTicking) { ^this };
-		glideTicking = true;
-		SystemClock.schedAbs(time, { |t|
-			var live = this.freed.not and: { glides.notNil } and: { glides.notEmpty };
-			if(live and: { this.ready } and: { rig.control.notNil }) {
-				machine.sendAt(t, BreathPlanner.glideMessages(this.lowLevelAt(t), rig.ids));
-			};
-			if(live) { glides.copy.keysValuesDo { |key, g| if(t >= g[2]) { glides.removeAt(key) } } };
-			if(live and: { glides.notEmpty }) { BreathPlanner.glideStep } { glideTicking = false; nil }
-		});
-	}
-
-	prCheckWord { |string, what|
-		if(string.isKindOf(String).not or: { string.every { |c| c.isAlphaNum or: { "-_/".includes(c) } }.not }) {
-			Error("Breather.%: give letters, digits, - _ or /, not %".format(what, string.asCompileString)).throw
-		};
-		^string
-	}
-
-	// A bus index, from an Integer or a 2-channel audio Bus.
-	prCheckOut { |bus, what|
-		var index = if(bus.isKindOf(Bus)) {
-			if(bus.rate != \audio or: { bus.numChannels < 2 }) {
-				Error("Breather.%: give an audio Bus of 2 channels, not %".format(what, bus)).throw
-			};
-			bus.index
-		} { bus };
-		if(index.isKindOf(Integer).not or: { index < 0 }) {
-			Error("Breather.%: give a bus number (an Integer from 0) or a 2-channel audio Bus, not %".format(what, bus.asCompileString)).throw
-		};
-		^index
-	}
-
 	prParamsChanged { if(this.ready) { ledger.argsChanged } }
 
 	prUsesDefaultSounds { ^sounds.isNil and: { this.freed.not } }
 
-	// New takes on the server for a running character; the old ones go after the breath
-	// that may be playing them. Before it runs, `lifeBuild` loads them anyway.
+	// New takes for a running character (before, its start loads them); the old ones go after
+	// the breath that may be playing them.
 	prLoadSounds { |breathSounds|
 		if(this.ready.not) { ^this };
 		Routine {
@@ -638,12 +459,5 @@ Breather {
 				machine.delayFor(machine.now) + BreathPlanner.maxBreathSeconds);
 			why !? { "Breather %: %; the old breath sounds stay".format(name, why).error };
 		}.play(SystemClock);
-	}
-
-	prRestartMirror {
-		var old = rig.mirrorSynth, now = machine.now;
-		rig.buildMirror(now, latency);
-		machine.sendAt(now, [old.freeMsg]);
-		mirror.listen(rig.mirrorSynth.nodeID, rig.frameRate, now);
 	}
 }

@@ -119,6 +119,23 @@ BreatherLedger {
 		this.pump;
 	}
 
+	// What an interrupt did not speak of `entry`, from byte `offset` (an Event: textId, text,
+	// offset, remainder, when, time): the one report of Breather.interrupt, before or while
+	// the character speaks.
+	*interruptReport { |entry, offset, when, time|
+		^(textId: entry[\id], text: entry[\string], offset: offset, remainder: entry[\string].copyToEnd(offset),
+			when: when, time: time)
+	}
+
+	// Interrupted before the character runs: the first text goes, with nothing of it spoken
+	// after its offset. Returns its report, or nil when there is no text.
+	dropFirst { |when|
+		var entry = this.entries.first;
+		if(entry.isNil) { ^nil };
+		this.dropText(entry);
+		^this.class.interruptReport(entry, entry[\offset], when, nil)
+	}
+
 	// The texts not yet begun go (Breather.clear); the one being spoken stays. Returns them.
 	clearQueue {
 		var dropped = queue.asArray;

@@ -6,13 +6,19 @@ the character comes back by itself when it boots again), \failed or \freed. It s
 character (boots the server if it must, adds the SynthDefs, makes sure a sidecar of the
 same version answers, then lets the character build its rig), and it owns the hooks that
 keep the character alive: ServerTree (rebuild the nodes after Cmd-.), CmdPeriod, ServerQuit
-and ServerBoot. Each hook is added in one place and removed in `free`. The character
-(Breather) is told of each step through its `life...` methods.
+and ServerBoot. Each hook is added in one place and removed in `free`. At each step it
+works on the character's parts (Breather's rig, mirror, ledger, state machine and glides):
+builds them on the server, stops them on Cmd-. and builds their nodes again, forgets them
+when the server goes. The character (Breather) is told of its status (`lifeChanged`) and
+gives back what it holds when it is freed or fails to start (`lifeTearDown`).
 */
 BreatherLifecycle {
 	// How long a server may take to boot, and a sidecar to answer, before the start fails.
 	classvar <bootLimit = 30, <sidecarLimit = 25;
 	var <character, <server, <sidecar, <status = \starting, <failure, readyActions;
+	// Time zero of the character's frames and events: its first start (logical time); after a
+	// reboot, frames go on from where they were.
+	var <epoch;
 
 	*new { |character, server, sidecar, action| ^super.newCopyArgs(character, server, sidecar).init(action) }
 
@@ -35,14 +41,36 @@ BreatherLifecycle {
 		if(this.freed.not) { this.prSet(\freed) };
 	}
 
-	cmdPeriod { if(this.ready) { character.lifeCmdPeriod } }
+	// Cmd-. freed the nodes and cleared the clocks (and with them a glide's steps): stop,
+	// and wait for ServerTree to build the nodes again.
+	cmdPeriod {
+		var machine = character.machine;
+		if(this.ready.not) { ^this };
+		character.glides.clear;
+		machine.reset;
+		character.ledger.clear;
+		character.ledger.freeBuffers;  // the nodes are gone already
+		character.mirror.pause;
+		machine.setState(\idle, machine.now);
+	}
 
-	doOnServerTree { if(this.ready) { character.lifeRebuild } }
+	// The same node IDs: the mirror goes on listening; its counter starts again.
+	doOnServerTree {
+		var now = character.machine.now;
+		if(this.ready.not) { ^this };
+		character.rig.buildNodes(character.lowLevel, now, character.latency);
+		character.mirror.restart(now);
+		character.machine.becomeIdle(now);
+	}
 
 	doOnServerQuit {
 		if(this.freed) { ^this };
 		this.prRemoveHooks;
-		character.lifeServerLost;
+		character.machine.reset;
+		character.mirror.pause;
+		character.rig.forget;
+		// The group being fetched was not spoken: it is asked for again after the boot.
+		character.ledger.serverLost;
 		this.prSet(\offline);
 		ServerBoot.add(this, server);
 	}
@@ -68,15 +96,31 @@ BreatherLifecycle {
 		cond.waitFor(sidecarLimit, { answered or: { why.notNil } });
 		if(answered.not) { ^this.prFail(why ? "the sidecar did not answer") };
 		if(this.freed) { ^this };
-		why = character.lifeBuild;  // waits until the server runs the nodes
+		why = this.prBuild;  // waits until the server runs the nodes
 		if(why.notNil) { ^this.prFail(why) };
 		if(this.freed) { ^this };
 		ServerTree.add(this, server);
 		ServerQuit.add(this, server);
 		CmdPeriod.add(this);
 		this.prSet(\running);
-		character.lifeStarted;
+		character.machine.becomeIdle(character.machine.now);
+		character.ledger.start;
 		this.prRunReadyActions;
+	}
+
+	// On a running server, from a Routine: the rig and the mirror. Returns nil or what failed.
+	prBuild {
+		var rig = character.rig, mirror = character.mirror, latency = character.latency;
+		var why = rig.build(character.breathSounds, character.lowLevel, latency);
+		if(why.notNil) { ^why };
+		epoch = epoch ? rig.startedAt;
+		mirror.busIndex = rig.controlBus.index;
+		mirror.epoch = epoch;
+		mirror.latency = latency;
+		mirror.listen(rig.mirrorSynth.nodeID, rig.frameRate, rig.startedAt);
+		// Ready once the server runs the nodes, so that a `free` comes after them.
+		(rig.startedAt + latency + BreatherStateMachine.correctionMargin - Main.elapsedTime).max(0).wait;
+		^nil
 	}
 
 	prFail { |why|

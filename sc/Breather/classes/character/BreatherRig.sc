@@ -16,12 +16,18 @@ a real server (`build`, `buildNodes`) and for an NRT Score alike (`allocate`,
 (`nextPermNodeID`), so the nodes that `buildNodes` makes again after Cmd-. have the same IDs
 and whoever listens to them need not listen anew. `free` gives everything back, so that the
 server's counts return to where they were.
+
+It checks what a user routes (the outputs, the pan, the frame rate) and gives its control
+signals as Buses (`bus`).
 */
 BreatherRig {
 	var <server, <controlBus, <speechBus, <takes, <parallel, <group, <players, <control, <mirrorSynth;
 	// Where the sound goes: `out` (the first of two channels), or breath and speech apart
 	// (`breathOut`, `speechOut`, nil to follow `out`), at `pan` (-1..1).
-	var <>frameRate = 60, <>out = 0, <>breathOut, <>speechOut, <>pan = 0, <startedAt, nodeIDs;
+	var <frameRate, <out = 0, <breathOut, <speechOut, <pan = 0, <startedAt, nodeIDs;
+	// Mirror frames a second: by default as many as a display shows; at most `maxFrameRate`,
+	// beyond which sclang spends its time forwarding frames (a frame a millisecond).
+	classvar <defaultFrameRate = 60, <maxFrameRate = 1000;
 
 	// What a character takes at most besides its buses: its 4 nodes and its players (a
 	// breath and a speech, and one of each fading out); its speech buffers (the group
@@ -35,7 +41,51 @@ BreatherRig {
 	// /synced or a /b_info a character waits for. TCP's buffer grows, and nothing is dropped.
 	classvar <udpCharacters = 16;
 
-	*new { |server| ^super.newCopyArgs(server) }
+	*new { |server| ^super.newCopyArgs(server).frameRate_(defaultFrameRate) }
+
+	frameRate_ { |rate|
+		if(rate.isNumber.not or: { rate.isNaN } or: { rate <= 0 } or: { rate > maxFrameRate }) {
+			Error("Breather.frameRate: give frames per second, 0 < rate <= %, not %".format(maxFrameRate, rate)).throw
+		};
+		frameRate = rate;
+	}
+
+	out_ { |bus| out = this.class.checkOut(bus, "out") }
+
+	// nil follows `out`.
+	breathOut_ { |bus| breathOut = bus !? { this.class.checkOut(bus, "breathOut") } }
+
+	speechOut_ { |bus| speechOut = bus !? { this.class.checkOut(bus, "speechOut") } }
+
+	pan_ { |position|
+		if(position.isNumber.not or: { position.isNaN } or: { position.abs > 1 }) {
+			Error("Breather.pan: give a position -1..1, not %".format(position.asCompileString)).throw
+		};
+		pan = position;
+	}
+
+	// A bus index, from an Integer or a 2-channel audio Bus.
+	*checkOut { |bus, what|
+		var index = if(bus.isKindOf(Bus)) {
+			if(bus.rate != \audio or: { bus.numChannels < 2 }) {
+				Error("Breather.%: give an audio Bus of 2 channels, not %".format(what, bus)).throw
+			};
+			bus.index
+		} { bus };
+		if(index.isKindOf(Integer).not or: { index < 0 }) {
+			Error("Breather.%: give a bus number (an Integer from 0) or a 2-channel audio Bus, not %".format(what, bus.asCompileString)).throw
+		};
+		^index
+	}
+
+	// One control signal (BreatherMirror.valueNames) as a 1-channel audio Bus.
+	bus { |name|
+		var index = BreatherMirror.valueNames.indexOf(name.asSymbol);
+		if(name.isKindOf(Symbol).not and: { name.isKindOf(String).not } or: { index.isNil }) {
+			Error("Breather.bus: % is not a control signal; use one of %".format(name.asCompileString, BreatherMirror.valueNames)).throw
+		};
+		^Bus.newFrom(controlBus, index, 1)
+	}
 
 	// Audio bus channels a character takes: its control signals and its speech.
 	*audioChannels { ^BreatherMirror.valueNames.size + 1 }
@@ -117,12 +167,14 @@ BreatherRig {
 			*((parallel !? { parallel.messages } ? []) ++ this.nodeMessages(low, parallel !? { parallel.target }) ++ [this.mirrorMessage]));
 	}
 
-	// A new mirror synth (after a change of frame rate), with a new ID; the caller frees the old one.
-	buildMirror { |time, latency|
+	// A new mirror synth (after a change of frame rate), with a new ID, in place of the old
+	// one from `time` + `latency`.
+	restartMirror { |time, latency|
+		var old = mirrorSynth;
 		server.freePermNodeID(nodeIDs[3]);
 		nodeIDs[3] = server.nextPermNodeID;
 		mirrorSynth = Synth.basicNew(\breatherMirror, server, nodeIDs[3]);
-		server.sendBundle(time + latency - thisThread.seconds, this.mirrorMessage);
+		server.sendBundle(time + latency - thisThread.seconds, this.mirrorMessage, old.freeMsg);
 	}
 
 	// Free the nodes `delay` seconds from now (a bundle), or at once.

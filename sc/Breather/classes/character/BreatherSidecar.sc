@@ -209,7 +209,7 @@ BreatherSidecar {
 	forget { |textId| this.request('/breather/text/forget', [textId], nil, nil) }
 
 	// Cmd-. cleared the clocks: nothing pending will time out, and the watcher stopped.
-	// The characters waiting for answers stop too (Breather:cmdPeriod).
+	// The characters waiting for answers stop too (BreatherLifecycle:cmdPeriod).
 	cmdPeriod {
 		pending.clear;
 		starting = false;

@@ -11,8 +11,15 @@ corrected when the group comes; if it is still missing when the inspiration ends
 character holds its breath (a hold, counted) until it comes. The air debt a group leaves
 (BreathPlanner) is carried to the next breath, and forgotten when the character rests. Speech starts from its first
 voiced sample in the same bundle, so in the same control block, as the expiration ramp.
-Plans and messages come from BreathPlanner; states, groups and counts are announced to the
+Plans and messages come from BreathPlanner; states and groups are announced to the
 character's dependants and the mirror's clients.
+
+It works on the character's server, rig (BreatherRig: node ids and buses) and ledger
+(BreatherLedger: the texts and groups), and reaches the character itself, its `host`,
+through a small interface only: `ready` and `freed` (its life), `lowLevel` (the parameters
+of the moment), `lead`, `latency` and `epoch` (time zero of its events), and
+`announce(what, mirrorArgs, delay ... changedArgs)` (to the mirror's clients and the
+dependants). Any object that answers these will do, so the machine can be tested alone.
 
 A change of state, Cmd-. or `stop` ends what was scheduled for the old state: each
 scheduled step carries the `generation` it was made in, and runs only if it is still current.
@@ -31,25 +38,22 @@ BreatherStateMachine {
 	// Speech buffers, breath samples and nodes are freed this long after the server is done
 	// with them (beyond `latency`): a margin for the server's own scheduling.
 	classvar <freeMargin = 0.2;
-	var <character, <state = \idle, inspiration, breathPending = false, generation = 0, groupIndex = 0, <debt = 0;
+	var <server, <rig, <ledger, <host, <state = \idle, inspiration, breathPending = false, generation = 0, groupIndex = 0, <debt = 0;
 	var <holds = 0, <lateGroups = 0, <groupsSpoken = 0;
 	// The group being spoken (or whose pause is running): group, time (its expiration),
 	// plan, event (its record in the history), words (BreathPlanner.wordEnds).
 	var <spokenGroup;
 
-	*new { |character| ^super.newCopyArgs(character) }
+	*new { |server, rig, ledger, host| ^super.newCopyArgs(server, rig, ledger, host) }
 
-	server { ^character.server }
-	rig { ^character.rig }
-	ledger { ^character.ledger }
-	latency { ^character.latency }
+	latency { ^host.latency }
 
 	// Start speaking when idle; the ledger keeps a group fetched ahead.
 	pump {
-		if(character.ready.not) { ^this };
-		this.ledger.pump;
-		if(state == \idle and: { breathPending.not } and: { this.ledger.hasText }) {
-			this.prScheduleInspiration(this.prStartTime(this.now + character.lead));
+		if(host.ready.not) { ^this };
+		ledger.pump;
+		if(state == \idle and: { breathPending.not } and: { ledger.hasText }) {
+			this.prScheduleInspiration(this.prStartTime(this.now + host.lead));
 		};
 	}
 
@@ -59,11 +63,11 @@ BreatherStateMachine {
 		case
 		{ state == \hold } { this.prExpire(now) }
 		{ state == \inspiration and: { inspiration.notNil } and: { inspiration[\estimated] } } {
-			plan = BreathPlanner.groupPlan(group[\reply], character.lowLevel, groupIndex, debt);
+			plan = BreathPlanner.groupPlan(group[\reply], host.lowLevel, groupIndex, debt);
 			if(now < (inspiration[\end] - correctionMargin)) {
 				this.sendAt(now, BreathPlanner.adjustMessages(inspiration[\plan],
 					(lengthInspiration: inspiration[\end] - inspiration[\start], volumeLung: plan[\volumeLung]),
-					now - inspiration[\start], this.rig.ids));
+					now - inspiration[\start], rig.ids));
 				inspiration[\level] = plan[\volumeLung];
 				inspiration[\estimated] = false;
 			};
@@ -72,10 +76,10 @@ BreatherStateMachine {
 
 	// A text was dropped: with nothing left to say, a held or coming breath goes back to rest.
 	textDropped {
-		if(character.ready.not or: { this.ledger.hasText }) { ^this };
+		if(host.ready.not or: { ledger.hasText }) { ^this };
 		case
 		{ state == \hold } {
-			this.sendAt(this.now, BreathPlanner.restMessages(this.rig.ids));
+			this.sendAt(this.now, BreathPlanner.restMessages(rig.ids));
 			this.becomeIdle(this.now);
 		}
 		{ breathPending } { this.becomeIdle(this.now) };
@@ -83,7 +87,7 @@ BreatherStateMachine {
 
 	// `stop`: the sounds fade, the lung rests, quiet breathing begins.
 	stop {
-		this.sendAt(this.now, BreathPlanner.stopMessages(this.rig.ids));
+		this.sendAt(this.now, BreathPlanner.stopMessages(rig.ids));
 		this.becomeIdle(this.now);
 	}
 
@@ -126,14 +130,13 @@ BreatherStateMachine {
 			this.prAmend(group, cut[0], \interrupted);
 		} {
 			// Breathing in, holding or about to: nothing of the coming group has been spoken.
-			entry = this.ledger.current ?? { this.ledger.queue.first };
+			entry = ledger.current ?? { ledger.queue.first };
 			if(entry.isNil) { ^nil };
 			cut = [entry[\offset], 0];
 			stopAt = now;
 		};
-		this.ledger.dropText(entry);
-		report = (textId: entry[\id], text: entry[\string], offset: cut[0], remainder: entry[\string].copyToEnd(cut[0]),
-			when: when, time: (stopAt ?? { group[\time] + speech }) - (character.epoch ? 0));
+		ledger.dropText(entry);
+		report = BreatherLedger.interruptReport(entry, cut[0], when, (stopAt ?? { group[\time] + speech }) - (host.epoch ? 0));
 		if(stopAt.isNil) { group[\report] = report } {
 			if(stopAt <= now) { this.prCut(now) } {
 				group[\report] = report;
@@ -150,27 +153,27 @@ BreatherStateMachine {
 	// spoken or breathed for (or the coming group is not measured yet).
 	skip {
 		var now = this.now, group = spokenGroup, cut, entry;
-		if([\inspiration, \hold].includes(state) and: { this.ledger.ready }) { ^this.prSkipComing(now) };
+		if([\inspiration, \hold].includes(state) and: { ledger.ready }) { ^this.prSkipComing(now) };
 		if(state != \expiration or: { group.isNil } or: { group[\report].notNil }) { ^nil };
 		if((now - group[\time]) >= group[\plan][\lengthSpeech]) { ^nil };
 		entry = group[\group][\entry];
 		cut = BreathPlanner.cutAt(group[\words], now - group[\time], \now, group[\group][\reply][\start]);
 		this.prAmend(group, cut[0], \skipped);
-		this.sendAt(now, BreathPlanner.fadeMessages(this.rig.ids, BreathPlanner.interruptFade));
+		this.sendAt(now, BreathPlanner.fadeMessages(rig.ids, BreathPlanner.interruptFade));
 		generation = generation + 1;  // the group's end is not waited for
 		spokenGroup = nil;
-		if(this.ledger.hasText) { this.prInspire(now) } { this.sendAt(now, BreathPlanner.restMessages(this.rig.ids)); this.becomeIdle(now) };
+		if(ledger.hasText) { this.prInspire(now) } { this.sendAt(now, BreathPlanner.restMessages(rig.ids)); this.becomeIdle(now) };
 		^(textId: entry[\id], offset: cut[0], skipped: entry[\string].copyRange(cut[0], group[\group][\reply][\end] - 1))
 	}
 
 	// The group breathed in for is not said: the breath fades (interruptFade), and the next
 	// group's breath begins at once from where the lung is, or the lung goes back to rest.
 	prSkipComing { |now|
-		var group = this.ledger.skipReady, reply = group[\reply], entry = group[\entry];
-		this.sendAt(now, BreathPlanner.fadeMessages(this.rig.ids, BreathPlanner.interruptFade));
+		var group = ledger.skipReady, reply = group[\reply], entry = group[\entry];
+		this.sendAt(now, BreathPlanner.fadeMessages(rig.ids, BreathPlanner.interruptFade));
 		generation = generation + 1;  // the inspiration's end is not waited for
 		inspiration = nil;
-		if(this.ledger.hasText) { this.prInspire(now) } { this.sendAt(now, BreathPlanner.restMessages(this.rig.ids)); this.becomeIdle(now) };
+		if(ledger.hasText) { this.prInspire(now) } { this.sendAt(now, BreathPlanner.restMessages(rig.ids)); this.becomeIdle(now) };
 		^(textId: entry[\id], offset: reply[\start], skipped: entry[\string].copyRange(reply[\start], reply[\end] - 1))
 	}
 
@@ -178,18 +181,17 @@ BreatherStateMachine {
 		var gen;
 		this.reset;
 		debt = 0;  // quiet breathing goes back to rest
-		this.rig.control !? { this.sendAt(time, BreathPlanner.idleMessages(this.rig.ids)) };
+		rig.control !? { this.sendAt(time, BreathPlanner.idleMessages(rig.ids)) };
 		this.setState(\idle, time);
 		gen = generation;
 		this.prTidal(time + tidalDelay, gen);
-		if(this.ledger.hasText) { this.pump };
+		if(ledger.hasText) { this.pump };
 	}
 
 	setState { |newState, time|
 		if(state == newState) { ^this };
 		state = newState;
-		character.mirror.sendEvent("state", [newState, time - (character.epoch ? time)], this.delayFor(time));
-		character.changed(\state, newState, time);
+		host.announce(\state, [newState, time - (host.epoch ? time)], this.delayFor(time), newState, time);
 	}
 
 	// Now, for what starts from outside the clock (a call, a reply): a Routine woken by a
@@ -200,17 +202,17 @@ BreatherStateMachine {
 	// `time` + latency.
 	delayFor { |time| ^time + this.latency - thisThread.seconds }
 
-	sendAt { |time, messages| this.server.sendBundle(this.delayFor(time), *messages) }
+	sendAt { |time, messages| server.sendBundle(this.delayFor(time), *messages) }
 
 	prAt { |time, func|
 		var gen = generation;
-		SystemClock.schedAbs(time, { if(gen == generation and: { character.freed.not }) { func.value(time) }; nil });
+		SystemClock.schedAbs(time, { if(gen == generation and: { host.freed.not }) { func.value(time) }; nil });
 	}
 
 	// The syllables of the coming group, before the sidecar has said: what is left of the
 	// text (BreatherConversation.charsPerSyllable to a syllable), at most the budget.
 	prEstimatedSyllables { |low|
-		var entry = this.ledger.current;
+		var entry = ledger.current;
 		if(entry.isNil) { ^nil };
 		^((entry[\size] - entry[\offset]) / BreatherConversation.charsPerSyllable).min(low[\lengthUtterance])
 	}
@@ -218,7 +220,7 @@ BreatherStateMachine {
 	// The sounds fade (interruptFade) and the lung goes back to rest; quiet breathing, then
 	// the next text, if any.
 	prCut { |time|
-		this.sendAt(time, BreathPlanner.stopMessages(this.rig.ids, BreathPlanner.interruptFade));
+		this.sendAt(time, BreathPlanner.stopMessages(rig.ids, BreathPlanner.interruptFade));
 		this.becomeIdle(time);
 	}
 
@@ -234,9 +236,34 @@ BreatherStateMachine {
 	// When the next inspiration may start, from `time`: on the grid of a text's quant
 	// (Breather.say) when it is the first of its text.
 	prStartTime { |time|
-		var entry = this.ledger.current ?? { this.ledger.queue.first };
+		var entry = ledger.current ?? { ledger.queue.first };
 		if(entry.isNil or: { entry[\quant].isNil } or: { entry[\offset] > 0 }) { ^time };
 		^BreatherStateMachine.gridTime(entry[\quant], entry[\clock], time)
+	}
+
+	// A text's quant, as Patterns take it (a number of beats, [quant, phase, timingOffset] or
+	// a Quant), as a Quant; nil stays nil. Throws on anything else.
+	*checkQuant { |quant|
+		if(quant.isNil) { ^nil };
+		if(quant.isNumber.not and: { quant.isKindOf(Quant).not }
+			and: { quant.isArray.not or: { quant.every(_.isNumber).not } }) {
+			Error("Breather.say: quant must be a number of beats, [quant, phase, timingOffset] or a Quant, not %"
+				.format(quant.asCompileString)).throw
+		};
+		quant = quant.asQuant;
+		if(quant.quant.isNaN or: { quant.quant.abs == inf }) {
+			Error("Breather.say: quant must be finite, not %".format(quant.quant)).throw
+		};
+		^quant
+	}
+
+	// The clock of a quant: TempoClock.default for nil.
+	*checkClock { |clock|
+		clock = clock ? TempoClock.default;
+		if(clock.isKindOf(TempoClock).not) {
+			Error("Breather.say: clock must be a TempoClock, not %".format(clock.asCompileString)).throw
+		};
+		^clock
 	}
 
 	// The first time on `quant`'s grid of `clock` at or after `time` (seconds, the clocks'
@@ -257,41 +284,41 @@ BreatherStateMachine {
 	}
 
 	prInspire { |time|
-		var low = character.lowLevel, plan, estimated = this.ledger.ready.not;
+		var low = host.lowLevel, plan, estimated = ledger.ready.not;
 		breathPending = false;
 		spokenGroup = nil;
 		if(estimated) { lateGroups = lateGroups + 1 };
 		plan = if(estimated) { BreathPlanner.estimatedPlan(low, groupIndex, debt, this.prEstimatedSyllables(low)) } {
-			BreathPlanner.groupPlan(this.ledger.prefetch[\reply], low, groupIndex, debt)
+			BreathPlanner.groupPlan(ledger.prefetch[\reply], low, groupIndex, debt)
 		};
 		inspiration = BreathPlanner.step(plan, time).putAll((start: time, plan: plan, level: plan[\volumeLung], estimated: estimated));
 		inspiration[\end] = inspiration[\expiration];
-		this.sendAt(time, BreathPlanner.inspirationMessages(plan, low, this.rig.ids(breathNode: this.server.nextNodeID)));
+		this.sendAt(time, BreathPlanner.inspirationMessages(plan, low, rig.ids(breathNode: server.nextNodeID)));
 		this.setState(\inspiration, time);
 		this.prAt(inspiration[\end], { |t| this.prExpireOrHold(t) });
 	}
 
 	prExpireOrHold { |time|
-		if(this.ledger.ready) { ^this.prExpire(time) };
-		if(this.ledger.hasText.not) {
+		if(ledger.ready) { ^this.prExpire(time) };
+		if(ledger.hasText.not) {
 			// The text was dropped while breathing in: breathe out, with nothing to say.
-			this.sendAt(time, BreathPlanner.restMessages(this.rig.ids));
+			this.sendAt(time, BreathPlanner.restMessages(rig.ids));
 			^this.becomeIdle(time)
 		};
 		holds = holds + 1;
-		this.sendAt(time, BreathPlanner.holdMessages(this.rig.ids));
+		this.sendAt(time, BreathPlanner.holdMessages(rig.ids));
 		this.setState(\hold, time);
-		this.ledger.pump;
+		ledger.pump;
 	}
 
 	prExpire { |time|
-		var group = this.ledger.spoken, reply = group[\reply], buf = group[\buffer];
-		var plan = BreathPlanner.groupPlan(reply, character.lowLevel, groupIndex, debt), ids;
+		var group = ledger.spoken, reply = group[\reply], buf = group[\buffer];
+		var plan = BreathPlanner.groupPlan(reply, host.lowLevel, groupIndex, debt), ids;
 		plan[\volumeLung] = inspiration !? { inspiration[\level] } ? plan[\volumeLung];
 		debt = BreathPlanner.debtAfter(plan);
 		plan[\inspirationStart] = inspiration !? { inspiration[\start] } ? time;
 		buf !? { plan[\speechFrame] = (reply[\speechStart] * buf.sampleRate).round.asInteger };
-		ids = this.rig.ids(speechNode: if(buf.notNil) { this.server.nextNodeID }, speechBuf: buf !? { buf.bufnum });
+		ids = rig.ids(speechNode: if(buf.notNil) { server.nextNodeID }, speechBuf: buf !? { buf.bufnum });
 		this.sendAt(time, BreathPlanner.expirationMessages(plan, ids));
 		inspiration = nil;
 		this.setState(\expiration, time);
@@ -301,36 +328,35 @@ BreatherStateMachine {
 			words: BreathPlanner.wordEnds(group[\entry][\string], reply[\start], reply[\end], plan[\lengthSpeech]));
 		spokenGroup[\event] = this.prAnnounceGroup(group, time, plan);
 		// Free the buffer once the server has played it to its end.
-		buf !? { this.ledger.releaseBuffer(buf, time + this.latency + (reply[\duration] - reply[\speechStart]) + freeMargin) };
+		buf !? { ledger.releaseBuffer(buf, time + this.latency + (reply[\duration] - reply[\speechStart]) + freeMargin) };
 		this.prAt(BreathPlanner.step(plan, plan[\inspirationStart], time)[\end], { |t|
-			this.prEndGroup(t, BreathPlanner.pauseAfter(reply, character.lowLevel))
+			this.prEndGroup(t, BreathPlanner.pauseAfter(reply, host.lowLevel))
 		});
 	}
 
 	prEndGroup { |time, pause|
 		var start;
-		if(this.ledger.hasText.not) { ^this.becomeIdle(time) };
+		if(ledger.hasText.not) { ^this.becomeIdle(time) };
 		start = this.prStartTime(time + pause);
 		if(start > time) { this.prAt(start, { |t| this.prInspire(t) }) } { this.prInspire(time) };
 	}
 
 	prAnnounceGroup { |group, time, plan|
-		var epoch = character.epoch;
-		var event = this.ledger.record(group, time - epoch, plan[\lengthSpeech], plan[\volumeLung], plan[\inspirationStart] - epoch);
-		character.mirror.sendEvent("group", [event[\textId], event[\start], event[\end], event[\spoken],
-			event[\time], event[\duration], event[\syllables]], this.delayFor(time));
-		character.changed(\group, event);
+		var epoch = host.epoch;
+		var event = ledger.record(group, time - epoch, plan[\lengthSpeech], plan[\volumeLung], plan[\inspirationStart] - epoch);
+		host.announce(\group, [event[\textId], event[\start], event[\end], event[\spoken],
+			event[\time], event[\duration], event[\syllables]], this.delayFor(time), event);
 		^event
 	}
 
 	prTidal { |time, gen|
-		var tidal = BreathPlanner.tidalPlan(character.lowLevel);
+		var tidal = BreathPlanner.tidalPlan(host.lowLevel);
 		SystemClock.schedAbs(time, {
-			if(gen == generation and: { character.freed.not } and: { state == \idle }) {
-				this.sendAt(time, BreathPlanner.tidalInMessages(tidal, this.rig.ids));
+			if(gen == generation and: { host.freed.not } and: { state == \idle }) {
+				this.sendAt(time, BreathPlanner.tidalInMessages(tidal, rig.ids));
 				SystemClock.schedAbs(time + tidal[\inspiration], {
 					if(gen == generation and: { state == \idle }) {
-						this.sendAt(time + tidal[\inspiration], BreathPlanner.tidalOutMessages(tidal, this.rig.ids))
+						this.sendAt(time + tidal[\inspiration], BreathPlanner.tidalOutMessages(tidal, rig.ids))
 					};
 					nil
 				});

@@ -24,10 +24,10 @@ character a folder of its name with text.txt (its turns joined by line breaks), 
 text. `breather render --dialogue` turns them into the take's files.
 */
 BreatherDialogue {
-	var <turns, <cast, <dir, <sidecarPort, <>overlap = 0, <>frameRate = 60;
+	var <turns, <cast, <dir, <sidecarPort, <>overlap = 0, <>frameRate;
 	var <names, <renders, <>onGroup, <>onPhase, <>releaseSidecarEarly = false, <failedToWrite = false;
 
-	*new { |turns, cast, dir, sidecarPort| ^super.newCopyArgs(turns, cast, dir, sidecarPort).init }
+	*new { |turns, cast, dir, sidecarPort| ^super.newCopyArgs(turns, cast, dir, sidecarPort).frameRate_(BreatherRig.defaultFrameRate).init }
 
 	init {
 		var before = 0;
@@ -153,8 +153,8 @@ BreatherDialogue {
 				shift = shift + render.text.size + 1;
 			}
 		};
-		^BreatherRender.write(this.characterDir(name), "text.txt", texts.join($\n))
-			?? { BreatherRender.write(this.characterDir(name), "timeline.tsv", rows) }
-			?? { BreatherRender.write(this.characterDir(name), "info.tsv", BreatherRender.infoText(frameRate)) }
+		^BreatherRender.write(this.characterDir(name), BreatherRender.textFile, texts.join($\n))
+			?? { BreatherRender.write(this.characterDir(name), BreatherRender.timelineFile, rows) }
+			?? { BreatherRender.write(this.characterDir(name), BreatherRender.infoFile, BreatherRender.infoText(frameRate)) }
 	}
 }

@@ -27,8 +27,10 @@ BreatherRender {
 	// Buffers for the groups' speech, taken in turn (BreatherSpeechBuffers): a group's is held
 	// from just before its inspiration to just after its speech, so a few are ever in use.
 	classvar <speechBuffers = 64;
-	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60, <style;
-	var <seed, <breathSounds, <>onGroup, <>onPhase, <>releaseSidecarEarly = false;
+	// The files of a take's work folder that `breather report` reads (python: takes.py).
+	classvar <textFile = "text.txt", <timelineFile = "timeline.tsv", <infoFile = "info.tsv";
+	var <text, <dir, <params, <sidecar, <settings, <>stems = false, <>frameRate;
+	var <breathSounds, <>onGroup, <>onPhase, <>releaseSidecarEarly = false;
 	// Which of a character's texts this is (the budget's variation is keyed by it): 0 for a
 	// take of one text, the turn's number among the character's for BreatherDialogue.
 	var <>serial = 0;
@@ -37,11 +39,31 @@ BreatherRender {
 	*new { |text, dir, params, sidecarPort|
 		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
 		if(dir.isKindOf(String).not) { Error("BreatherRender: give a folder path").throw };
-		^super.newCopyArgs(text, dir, BreathParams.from(params), BreatherSidecar.forPort(sidecarPort))
-			.style_(BreatherProtocol.defaultStyle).seed_(BreathVariation.defaultSeed)
+		^super.newCopyArgs(text, dir, BreathParams.from(params), BreatherSidecar.forPort(sidecarPort), BreatherSettings.new)
+			.frameRate_(BreatherRig.defaultFrameRate)
 	}
 
-	style_ { |name| style = BreatherProtocol.checkStyle(name) }
+	// The settings (BreatherSettings), each checked as a character's are.
+	voice { ^settings.voice }
+
+	voice_ { |string| settings.voice = string }
+
+	lang { ^settings.lang }
+
+	lang_ { |string| settings.lang = string }
+
+	markers { ^settings.markers }
+
+	markers_ { |string| settings.markers = string }
+
+	style { ^settings.style }
+
+	style_ { |name| settings.style = name }
+
+	// The variation's seed (an Integer): the same seed, the same take.
+	seed { ^settings.seed }
+
+	seed_ { |value| settings.seed = value }
 
 	// BreathParams from a preset name and settings "name=value;name=value" (as `breather
 	// render --set` passes them); throws an Error that says what is wrong.
@@ -60,13 +82,10 @@ BreatherRender {
 		^BreathParams.preset(preset, *pairs)
 	}
 
-	// The variation's seed (an Integer): the same seed, the same take.
-	seed_ { |value| seed = BreathVariation.checkSeed(value) }
-
 	// The in-breath recordings: a BreathSounds, or a folder of them (nil: the default set).
 	breathSounds_ { |sounds| breathSounds = sounds !? { BreathSounds.from(sounds) } }
 
-	lowLevel { ^params.lowLevel.put(\style, style).put(\seed, seed) }
+	lowLevel { ^settings.lowLevel(params) }
 
 	// Render a take offline into `path` ++ ".wav", "-frames.csv", "-breaths.json" and ".png".
 	// `action` gets the paths, or nil and a message. Returns at once.
@@ -105,7 +124,7 @@ BreatherRender {
 	run {
 		var why;
 		released = false;
-		why = this.prWrite("text.txt", text);
+		why = this.prWrite(textFile, text);
 		if(why.notNil) { ^why };
 		why = this.prRender;
 		this.forget;
@@ -121,10 +140,6 @@ BreatherRender {
 	takePath { ^dir +/+ "take.wav" }
 
 	framesPath { ^dir +/+ "frames" }
-
-	timelinePath { ^dir +/+ "timeline.tsv" }
-
-	infoPath { ^dir +/+ "info.tsv" }
 
 	*quantize { |seconds| ^(seconds * sampleRate / blockSize).round * blockSize / sampleRate }
 
@@ -148,7 +163,7 @@ BreatherRender {
 		groups = List.new;
 		while { offset < text.size and: { failed.isNil } } {
 			var reply;
-			sidecar.request('/breather/group', BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, serial),
+			sidecar.request('/breather/group', settings.groupRequestArgs(textId, offset, low, serial),
 				{ |msg| reply = msg; cond.signalAll },
 				{ |code, msg| failed = "the sidecar refused a group: % %".format(code, msg); cond.signalAll }, 30);
 			whileFirstComes.value;
@@ -255,8 +270,8 @@ BreatherRender {
 		if(why.notNil) { ^why };
 		why = this.class.checkWhole(frames.expected ++ [this.soundPath -> (length * sampleRate - blockSize)]);
 		if(why.notNil) { failedToWrite = true; ^why };
-		^this.prWrite("timeline.tsv", this.timelineText)
-			?? { this.prWrite("info.tsv", this.class.infoText(frameRate)) }
+		^this.prWrite(timelineFile, this.timelineText)
+			?? { this.prWrite(infoFile, this.class.infoText(frameRate)) }
 	}
 
 	soundPath { ^if(stems) { this.stemsPath } { this.takePath } }
@@ -337,10 +352,13 @@ BreatherRender {
 	timelineText { |header = true, shift = 0|
 		^(if(header) { this.class.timelineHeader } { "" })
 		++ timeline.collect { |e|
-			[e[\index], e[\group][\start] + shift, e[\group][\end] + shift, e[\inspiration], e[\expiration], e[\expiration],
-				e[\end], e[\plan][\volumeLung], e[\group][\status]].collect { |x| if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n"
+			this.class.timelineRow([e[\index], e[\group][\start] + shift, e[\group][\end] + shift, e[\inspiration],
+				e[\expiration], e[\expiration], e[\end], e[\plan][\volumeLung], e[\group][\status]])
 		}.join
 	}
+
+	// A row of timeline.tsv, its columns in the header's order; Floats in full (17 digits).
+	*timelineRow { |values| ^values.collect { |x| if(x.isFloat) { x.asStringPrec(17) } { x.asString } }.join($\t) ++ "\n" }
 
 	// Write a file of the work folder; nil, or what went wrong (a full disk makes File fail).
 	prWrite { |fileName, string|

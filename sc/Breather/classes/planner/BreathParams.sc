@@ -203,12 +203,6 @@ BreathParams {
 		^result
 	}
 
-	asEvent {
-		var event = this.lowLevel;
-		abstractKeys.do { |key| event[key] = values[key] };
-		^event
-	}
-
 	copy {
 		var other = BreathParams.new;
 		other.prSetAll(values.copy, pins.copy);

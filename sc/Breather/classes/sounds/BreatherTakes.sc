@@ -12,6 +12,9 @@ still be reading them. A set that fails to load is forgotten too, and says why i
 
 For an NRT Score (a server that never boots) `private` takes buffer numbers for a set of
 one's own and gives the messages that load it, with no message sent.
+
+It also keeps the set every character plays unless it is given its own (`defaultSounds`,
+Breather.loadBreathSounds): the checkout's sounds/breaths until another is loaded.
 */
 BreatherTakes {
 	// The buffers are freed this long after the nodes that may read them.
@@ -20,11 +23,23 @@ BreatherTakes {
 	classvar <loadLimit = 10;
 	// Server -> key (BreatherTakes.keyOf) -> the shared set.
 	classvar shared;
+	// The set loaded with loadDefault; nil for the checkout's (BreathSounds.default).
+	classvar loadedDefault;
 	var <server, <sounds, <key, <noseBufs, <mouthBufs, <users = 0, <failure, loading = false, loadedAll;
 
 	*initClass { shared = IdentityDictionary.new }
 
 	*new { |server, sounds, key| ^super.newCopyArgs(server, sounds ? BreathSounds.default, key).init }
+
+	*defaultSounds { ^loadedDefault ? BreathSounds.default }
+
+	// A folder of nose* and mouth* takes (BreathSounds) as the default set, or nil for the
+	// checkout's; throws, and changes nothing, when the folder will not do. Returns the set.
+	*loadDefault { |path|
+		var loaded = path !? { BreathSounds.from(path) };
+		loadedDefault = loaded;
+		^loaded
+	}
 
 	// The condition the other users wait on, signalled once the set is loaded.
 	init { loadedAll = CondVar.new }
