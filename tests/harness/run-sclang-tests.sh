@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Runs every Test* UnitTest class under tests/sc against the class library in sc/.
+# Runs every Test* UnitTest class under tests/ignore/sc against the class library in sc/.
+# (sclang never compiles a folder named `ignore` that it meets: a quark installed from a clone
+# of the whole repository leaves the tests out. Here the folder is named outright.)
 #
 # sclang gets a language configuration made for this run (the class library from sc/,
-# the tests from tests/sc), so nothing is installed into the user's SuperCollider
+# the tests from tests/ignore/sc), so nothing is installed into the user's SuperCollider
 # configuration. The run prints "N passed, M failed" and exits non-zero when a test failed
 # or errored, when the class library did not compile, or when the run timed out.
 # Usage: run-sclang-tests.sh [TestClass ...]   (default: all of them)
@@ -15,14 +17,14 @@ trap 'kill "${sclang_pid:-}" 2>/dev/null; rm -rf "$work"' EXIT
 cat > "$work/sclang_conf.yaml" <<YAML
 includePaths:
     - $root/sc
-    - $root/tests/sc
+    - $root/tests/ignore/sc
 excludePaths: []
 postInlineWarnings: false
 YAML
 
 export QT_QPA_PLATFORM=offscreen
 [ "$(id -u)" = 0 ] && export QTWEBENGINE_DISABLE_SANDBOX=1
-export BREATHER_ROOT="$root" BREATHER_TESTS_DIR="$root/tests/sc" BREATHER_TEST_CLASSES="$*"
+export BREATHER_ROOT="$root" BREATHER_TESTS_DIR="$root/tests/ignore/sc" BREATHER_TEST_CLASSES="$*"
 export BREATHER_PYTHON="${BREATHER_PYTHON:-$root/.venv/bin/python}"
 
 # sclang stays up after a failed compile instead of exiting, so its output is watched.

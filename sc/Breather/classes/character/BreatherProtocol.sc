@@ -98,11 +98,8 @@ BreatherProtocol {
 
 	// The whole protocol as JSON, for the test that compares it with the Python side.
 	*describe {
-		var fieldsJSON = { |fields| "[" ++ fields.collect { |f| "[%, %]".format(f[0].asString.quote, f[1].asString.quote) }.join(", ") ++ "]" };
-		var table = { |dict| "{" ++ dict.keys.asArray.sort.collect { |k| "%: %".format(k.asString.quote, fieldsJSON.(dict[k])) }.join(", ") ++ "}" };
-		var strings = { |list| "[" ++ list.collect { |s| s.asString.quote }.join(", ") ++ "]" };
-		^"{\"requests\": %, \"replies\": %, \"errors\": %, \"statuses\": %, \"states\": {%}}".format(
-			table.(requests), table.(replies), strings.(errorCodes), strings.(statuses),
-			stateNames.collect { |n, i| "%: %".format(n.asString.quote, i) }.join(", "))
+		var states = ();
+		stateNames.do { |n, i| states[n] = i };
+		^BreatherJSON.write((requests: requests, replies: replies, errors: errorCodes, statuses: statuses, states: states))
 	}
 }

@@ -161,7 +161,7 @@ BreatherSidecar {
 		if(starting) { ^this };
 		starting = true;
 		thisStart = starts = starts + 1;
-		if(startedHere and: { pid.notNil }) { ("kill" + pid).unixCmd(postOutput: false) };
+		if(startedHere and: { pid.notNil }) { this.prTerminate(pid) };
 		// An argument list, not a shell line: nothing in extraArgs is interpreted. The
 		// sidecar writes its own log (`breather serve --help`).
 		command = [this.class.command, "serve", "--host", "127.0.0.1", "--port", port.asString,
@@ -182,7 +182,7 @@ BreatherSidecar {
 		if(startedHere and: { pid.notNil }) {
 			dying = pid;
 			dyingSince = Main.elapsedTime;
-			("kill" + pid).unixCmd(postOutput: false);
+			this.prTerminate(pid);
 		};
 		pid = nil;
 		startedHere = false;
@@ -208,14 +208,12 @@ BreatherSidecar {
 
 	forget { |textId| this.request('/breather/text/forget', [textId], nil, nil) }
 
-	// Cmd-. cleared the clocks: nothing pending will time out, and the watcher stopped.
-	// The characters waiting for answers stop too (BreatherLifecycle:cmdPeriod).
+	// Cmd-. cleared the clocks: nothing pending will time out (the watcher, a SkipJack, goes
+	// on). The characters waiting for answers stop too (BreatherLifecycle:cmdPeriod).
 	cmdPeriod {
 		pending.clear;
 		starting = false;
-		watcher = nil;
 		sweeping = false;
-		if(users > 0) { this.prWatch };
 	}
 
 	free {
@@ -248,6 +246,10 @@ BreatherSidecar {
 
 	prRunningHere { ^startedHere and: { pid.notNil } }
 
+	// SIGTERM, not sclang's killProcessByID (SIGKILL): the sidecar then stops its TTS workers
+	// and empties its inbox before it exits.
+	prTerminate { |id| ["kill", "-TERM", id.asString].unixCmd(postOutput: false) }
+
 	prAwaitPong { |onReady, onFail, limit|
 		var deadline = SystemClock.seconds + limit;
 		var try;
@@ -262,22 +264,20 @@ BreatherSidecar {
 		try.value;
 	}
 
+	// A ping every pingInterval, on SystemClock, by a SkipJack (which Cmd-. does not stop).
 	prWatch {
 		if(watcher.notNil) { ^this };
-		watcher = Routine {
-			loop {
-				pingInterval.wait;
-				this.ping({ misses = 0 }, {
-					// While a process is being started, its silence is not a miss.
-					misses = if(starting) { 0 } { misses + 1 };
-					if(misses >= missesBeforeRestart) {
-						misses = 0;
-						restarts = restarts + 1;
-						this.start;
-						this.prAwaitPong({ this.changed(\restarted) }, { |why| why.warn }, 20);
-					}
-				}, pingInterval * 0.8);
-			}
-		}.play(SystemClock);
+		watcher = SkipJack({
+			this.ping({ misses = 0 }, {
+				// While a process is being started, its silence is not a miss.
+				misses = if(starting) { 0 } { misses + 1 };
+				if(misses >= missesBeforeRestart) {
+					misses = 0;
+					restarts = restarts + 1;
+					this.start;
+					this.prAwaitPong({ this.changed(\restarted) }, { |why| why.warn }, 20);
+				}
+			}, pingInterval * 0.8);
+		}, { pingInterval }, name: "BreatherSidecar %".format(port), clock: SystemClock);
 	}
 }

@@ -103,13 +103,8 @@ BreatherFormat {
 
 	// The formats as JSON, for the test that compares them with the Python side.
 	*describe {
-		var strings = { |list| "[" ++ list.collect { |s| s.asString.quote }.join(", ") ++ "]" };
-		^"{\"formats\": %, \"defaultPorts\": {%}, \"events\": {%}, \"vmc\": %, \"vrchat\": %, \"arkit\": %}".format(
-			strings.(names),
-			defaultPorts.keys.asArray.sort.collect { |k| "%: %".format(k.asString.quote, defaultPorts[k]) }.join(", "),
-			names.collect { |k| "%: %".format(k.asString.quote, strings.(events[k])) }.join(", "),
-			strings.([vmcBlend, vmcApply, vmcBone]), vrchatPrefix.quote,
-			strings.(BreatherMapping.arkitNames))
+		^BreatherJSON.write((formats: names, defaultPorts: defaultPorts, events: events,
+			vmc: [vmcBlend, vmcApply, vmcBone], vrchat: vrchatPrefix, arkit: BreatherMapping.arkitNames))
 	}
 
 	printOn { |stream| stream << "BreatherFormat(" << format.asCompileString << ")" }

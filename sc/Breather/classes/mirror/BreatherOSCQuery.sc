@@ -63,7 +63,8 @@ BreatherOSCQuery {
 		ShutDown.remove(this);
 		stopping = true;
 		if(character.freed.not) { character.removeClient(addr) };
-		pid !? { ("kill" + pid).unixCmd(postOutput: false) };
+		// SIGTERM: the process says goodbye over mDNS before it exits.
+		pid !? { ["kill", "-TERM", pid.asString].unixCmd(postOutput: false) };
 		pid = nil;
 		File.delete(file);
 	}
@@ -91,38 +92,7 @@ BreatherOSCQuery {
 	prWrite { |event|
 		var out = File(file, "w");
 		if(out.isOpen.not) { Error("Breather.publish: cannot write %".format(file)).throw };
-		out.write(this.class.json(event));
+		out.write(BreatherJSON.write(event));
 		out.close;
-	}
-
-	// JSON of Events, Arrays, Strings, Symbols, numbers (inf and nan as null), Booleans and nil.
-	*json { |x|
-		^case
-		{ x.isNil } { "null" }
-		{ x == true } { "true" }
-		{ x == false } { "false" }
-		{ x.isKindOf(Dictionary) } {
-			"{" ++ x.keys.asArray.collect(_.asString).sort.collect { |k|
-				this.json(k) ++ ": " ++ this.json(x[k.asSymbol] ?? { x[k] })
-			}.join(", ") ++ "}"
-		}
-		{ x.isKindOf(String) or: { x.isKindOf(Symbol) } } { this.prString(x.asString) }
-		{ x.isKindOf(SequenceableCollection) } { "[" ++ x.collect { |y| this.json(y) }.join(", ") ++ "]" }
-		{ x.isNumber } { if(x.isNaN or: { x.abs == inf }) { "null" } { x.asString } }
-		{ Error("BreatherOSCQuery: % has no JSON".format(x.asCompileString)).throw }
-	}
-
-	*prString { |s|
-		var out = CollStream.new;
-		out << $";
-		s.do { |c|
-			case
-			{ c == $" } { out << "\\\"" }
-			{ c == $\\ } { out << "\\\\" }
-			{ c.ascii >= 0 and: { c.ascii < 32 } } { out << "\\u%".format(c.ascii.asHexString(4)) }
-			{ out << c }
-		};
-		out << $";
-		^out.contents
 	}
 }

@@ -123,7 +123,8 @@ BreatherNRTStream {
 
 	prHeaderWritten { ^File.exists(soundPath) and: { File.fileSize(soundPath) > 0 } }
 
-	prKill { if(exitCode.isNil and: { pid.notNil }) { ("kill" + pid).unixCmd(postOutput: false) } }
+	// An NRT scsynth that is given up on has nothing to finish: SIGKILL.
+	prKill { if(exitCode.isNil and: { pid.notNil }) { thisProcess.platform.killProcessByID(pid) } }
 
 	prLaunch {
 		// Score.program execs scsynth ("exec scsynth"): the pid is scsynth's.

@@ -104,12 +104,12 @@ BreatherRender {
 		Routine {
 			var why = render.run;
 			if(why.notNil) {
-				("rm -rf" + work.shellQuote).unixCmd(postOutput: false);
+				File.deleteAll(work);
 				action.value(nil, why);
 			} {
 				// Its output is posted: the paths, or what went wrong.
 				[BreatherSidecar.command, "report", work, "--name", name, "--out", dir].unixCmd({ |code|
-					("rm -rf" + work.shellQuote).unixCmd(postOutput: false);
+					File.deleteAll(work);
 					if(code == 0) {
 						action.value([".wav", "-frames.csv", "-breaths.json", ".png"].collect { |suffix| path ++ suffix })
 					} { action.value(nil, "breather report failed (status %)".format(code)) };

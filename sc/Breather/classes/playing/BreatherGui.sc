@@ -17,11 +17,10 @@ are greyed out where it does not.
 It works on the character's public API alone: `set`, `params` (pin, unpin, lowLevel),
 `preset`, `params_`, `say`, `stop`, `state`, `status` and the ledger's `entries`, and it
 listens as a dependant of the character (\state, \group, \status), of its params (\params)
-and of its mirror (\frame). Those notifications only store what they bring; a Routine on
-AppClock, `rate` times a second, brings the views up to date and redraws the scope. Closing
-the window (or `close`, or freeing the character) removes the three dependants and the
-CmdPeriod hook (Cmd-. clears AppClock; the hook starts the Routine again) and stops the
-Routine; the character goes on playing.
+and of its mirror (\frame). Those notifications only store what they bring; a SkipJack on
+AppClock (which Cmd-. does not stop), `rate` times a second, brings the views up to date and
+redraws the scope. Closing the window (or `close`, or freeing the character) removes the
+three dependants and stops the SkipJack; the character goes on playing.
 */
 BreatherGui {
 	// Open windows, by character.
@@ -32,7 +31,7 @@ BreatherGui {
 	var <stateView, <statusView, <countsView, <presetMenu, <presetField, <saveButton;
 	var <textView, <sayButton, <skipButton, <interruptButton, <interruptMenu, <clearButton, <stopButton;
 	var <nowView, <queueView, <messageView, <>rate;
-	var watcher, frameWatcher, paramsWatcher, watchedParams, watchedMirror, routine;
+	var watcher, frameWatcher, paramsWatcher, watchedParams, watchedMirror, refresher;
 	var font, paramsDirty = true, lastState, lastStatus, lastQueue, lastGroup, <ticks = 0, <openSeconds, openedAt;
 
 	*initClass { all = IdentityDictionary.new }
@@ -66,7 +65,7 @@ BreatherGui {
 	// Redraws a second since the window opened.
 	drawRate { ^if(openedAt.isNil) { 0 } { scope.draws / max(Main.elapsedTime - openedAt, 1e-3) } }
 
-	// Qt closes a window a moment later: the dependants and the Routine go at once.
+	// Qt closes a window a moment later: the dependants and the refresh go at once.
 	close {
 		this.prCleanUp;
 		if(this.isOpen) { window.close };
@@ -90,9 +89,7 @@ BreatherGui {
 		this.prWatch;
 		this.prTick;
 		window.front;
-		this.prStartRoutine;
-		// Cmd-. clears AppClock: the Routine starts again (and the hook goes with the window).
-		CmdPeriod.add(this);
+		refresher = SkipJack({ this.prTry { this.prTick } }, { rate.reciprocal }, name: "BreatherGui %".format(character.name));
 		openedAt = Main.elapsedTime;
 		openSeconds = openedAt - started;
 	}
@@ -135,19 +132,7 @@ BreatherGui {
 		};
 	}
 
-	cmdPeriod { if(this.isOpen) { this.prStartRoutine } }
-
 	// --- private -----------------------------------------------------------------------------
-
-	prStartRoutine {
-		routine !? { routine.stop };
-		routine = Routine {
-			loop {
-				this.prTry { this.prTick };
-				rate.reciprocal.wait;
-			}
-		}.play(AppClock);
-	}
 
 	prMakeParameterViews { |parent, rect|
 		var view = CompositeView(parent, rect), flow, width = rect.width - 16;
@@ -269,9 +254,8 @@ BreatherGui {
 	}
 
 	prCleanUp {
-		routine !? { routine.stop };
-		routine = nil;
-		CmdPeriod.remove(this);
+		refresher !? { refresher.stop };
+		refresher = nil;
 		character.removeDependant(watcher);
 		watchedParams !? { watchedParams.removeDependant(paramsWatcher) };
 		watchedMirror !? { watchedMirror.removeDependant(frameWatcher) };

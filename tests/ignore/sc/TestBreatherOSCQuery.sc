@@ -6,10 +6,10 @@ The live publication is tested end to end in tests/python/test_oscquery_e2e.py.
 TestBreatherOSCQuery : UnitTest {
 
 	test_jsonOfEventsArraysStringsAndNumbers {
-		var json = BreatherOSCQuery.json((b: [1, 2.5, inf, -inf, nil, true, false], a: "say \"hi\"\\", c: \sym));
+		var json = BreatherJSON.write((b: [1, 2.5, inf, -inf, nil, true, false], a: "say \"hi\"\\", c: \sym));
 		this.assertEquals(json, "{\"a\": \"say \\\"hi\\\"\\\\\", \"b\": [1, 2.5, null, null, null, true, false], \"c\": \"sym\"}",
 			"keys sorted, strings escaped, infinities as null");
-		this.assertEquals(BreatherOSCQuery.json("tab\there"), "\"tab\\u0009here\"", "control characters escaped");
+		this.assertEquals(BreatherJSON.write("tab\there"), "\"tab\\u0009here\"", "control characters escaped");
 	}
 
 	test_badPortsAreRefused {

@@ -9,7 +9,7 @@ TestBreatherNRTStream : UnitTest {
 
 	setUp { dir = Platform.defaultTempDir +/+ "breather-test-nrt-%".format(UniqueID.next) }
 
-	tearDown { ("rm -rf" + dir.shellQuote).systemCmd }
+	tearDown { File.deleteAll(dir) }
 
 	// A sine's entries, with a buffer read and freed as a group's speech is.
 	entries {

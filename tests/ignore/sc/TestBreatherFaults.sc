@@ -134,7 +134,7 @@ TestBreatherFaults : BreatherTest {
 		b.mirror.addDependant(frameWatch);
 		b.addDependant({ |who, what| if(what == \group and: { seen[\groups].size == 2 } and: { killed.not }) {
 			killed = true;
-			("kill -9" + other.pid).unixCmd(postOutput: false);
+			thisProcess.platform.killProcessByID(other.pid);
 		}; cond.signalAll });
 		b.say(text);
 		cond.waitFor(40, { killed });

@@ -28,7 +28,7 @@ TestBreatherGui : BreatherTest {
 	tearDown {
 		BreatherGui.closeAll;
 		BreatherUserPresets.dir = savedDir;
-		("rm -rf" + presetDir.shellQuote).unixCmdGetStdOut;
+		File.deleteAll(presetDir);
 		super.tearDown;
 	}
 

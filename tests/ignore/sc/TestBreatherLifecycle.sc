@@ -25,7 +25,7 @@ TestBreatherLifecycle : BreatherTest {
 				groups.add(g);
 				if(groups.size == 2 and: { killed.not }) {
 					killed = true;
-					("kill -9" + sidecar.pid).unixCmd(postOutput: false);
+					thisProcess.platform.killProcessByID(sidecar.pid);
 				};
 			};
 			cond.signalAll;
@@ -85,7 +85,7 @@ TestBreatherLifecycle : BreatherTest {
 			"Slow answers come late. The second one is asked for in time, while the first is spoken.", "all was said");
 		b.free;
 		b.sidecar.free;
-		("rm -rf" + cache.shellQuote).unixCmd(postOutput: false);
+		File.deleteAll(cache);
 	}
 
 	test_aServerRebootRebuildsTheCharacter {
