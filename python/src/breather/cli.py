@@ -6,25 +6,26 @@ Each sub-command prints its result on stdout. Bad input (a missing or unreadable
 text that is not UTF-8, a budget that is not a positive number...) gets one line on
 stderr, nothing on stdout, and exit status 2; other failures one line and status 1;
 Ctrl-C one line and status 130.
+
+Each sub-command's parser names its handler (``set_defaults(run=...)``); the argument types
+are in ``argtypes``, and ``serve`` hands over to ``service.run``.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import logging
 import os
 import signal
 import sys
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
 # The modules that load numpy (dialogue, report, stats) are imported where they are used: a
 # render's own process and its sidecar hold none of it while sclang compiles its class library.
-from breather import __version__, batch, cache, groups, progress, speech, syllables, takes, tts
+from breather import __version__, argtypes, batch, cache, groups, progress, service, speech, syllables, takes, tts
 from breather import keys as keyframes
 from breather.plotting import PLOT_MISSING, can_plot
 from breather.protocol import (
@@ -35,10 +36,7 @@ from breather.protocol import (
     MAX_SEED,
     STYLES,
     URGENCY_FACTOR,
-    check_style,
 )
-from breather.service import SidecarService, close_inherited_sockets, default_log_path, start_log
-from breather.texts import Inbox
 
 # The exit status of a command stopped by Ctrl-C, as shells give it: 128 + SIGINT.
 INTERRUPTED = 128 + signal.SIGINT
@@ -57,61 +55,15 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def _checked(convert: Callable[[str], float], accept: Callable[[float], bool], what: str) -> Callable[[str], float]:
-    """An argparse type: `convert` the text, then require `accept` of the number."""
-    def parse(value: str) -> float:
-        try:
-            number = convert(value)
-        except ValueError:
-            kind = "a number" if convert is float else "a whole number"
-            raise argparse.ArgumentTypeError(f"{value!r} is not {kind}") from None
-        if not accept(number):
-            raise argparse.ArgumentTypeError(f"{value} is not {what}")
-        return number
-    return parse
-
-
-_positive_number = _checked(float, lambda x: 0 < x < float("inf"), "a positive number")
-_limit = _checked(float, lambda x: 0 <= x < float("inf"), "zero or a positive number")
-_port = _checked(int, lambda x: 0 <= x < 65536, "a port number (0..65535)")
-_fixed_port = _checked(int, lambda x: 0 < x < 65536, "a port number (1..65535)")
-_count = _checked(int, lambda x: 1 <= x <= 64, "between 1 and 64")
-_lookahead = _checked(int, lambda x: 0 <= x <= 64, "between 0 and 64")
-_seed = _checked(int, lambda x: 0 <= x <= MAX_SEED, f"a whole number 0..{MAX_SEED}")
-_fps = _checked(float, lambda x: 0 < x <= 1000, "a frame rate (above 0, up to 1000)")
-
-
-def _markers(value: str) -> tuple[str, ...]:
-    try:
-        return groups.parse_markers(value)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-
-
-def _style(value: str) -> str:
-    try:
-        return check_style(value)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-
-
 def _style_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--style", type=_style, default=DEFAULT_STYLE, metavar="S",
+    parser.add_argument("--style", type=argtypes.style, default=DEFAULT_STYLE, metavar="S",
                         help=f"how breath groups are placed: {', '.join(STYLES)} (default {DEFAULT_STYLE})")
 
 
 def _seed_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seed", type=_seed, default=DEFAULT_SEED, metavar="N",
+    parser.add_argument("--seed", type=argtypes.seed, default=DEFAULT_SEED, metavar="N",
                         help=f"the seed of the breaths' variation, 0..{MAX_SEED}: the same seed, the same take "
                              f"(default {DEFAULT_SEED})")
-
-
-def _language(value: str) -> str:
-    try:
-        syllables.check_language(value)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(str(error)) from None
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -120,39 +72,44 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     count = commands.add_parser("syllables", help="print the syllable count of each word")
+    count.set_defaults(run=_run_syllables)
     count.add_argument("words", nargs="+", metavar="WORD")
-    count.add_argument("--lang", type=_language, default="en", help="language (default en)")
+    count.add_argument("--lang", type=argtypes.language, default="en", help="language (default en)")
 
     parse = commands.add_parser("parse", help="split a text into breath groups")
+    parse.set_defaults(run=_run_parse)
     parse.add_argument("file", nargs="?", default="-", metavar="FILE|-", help="the text (default: stdin)")
-    parse.add_argument("--syllables", type=_positive_number, default=DEFAULT_LENGTH_UTTERANCE, metavar="N",
+    parse.add_argument("--syllables", type=argtypes.positive_number, default=DEFAULT_LENGTH_UTTERANCE, metavar="N",
                        help="lengthUtterance: the syllable budget of a group "
                             f"(default {DEFAULT_LENGTH_UTTERANCE:.2f}, BreathParams' default)")
-    parse.add_argument("--urgency-limit", type=_limit, default=None, metavar="C",
+    parse.add_argument("--urgency-limit", type=argtypes.limit, default=None, metavar="C",
                        help=f"urgencyLimit in characters (default: {URGENCY_FACTOR:g} times the budget)")
-    parse.add_argument("--markers", type=_markers, default=groups.DEFAULT_MARKERS, metavar="M",
+    parse.add_argument("--markers", type=argtypes.markers, default=groups.DEFAULT_MARKERS, metavar="M",
                        help='pause markers in priority order, one character each, \\n for a line break (default "._")')
-    parse.add_argument("--lang", type=_language, default="en", help="language (default en)")
+    parse.add_argument("--lang", type=argtypes.language, default="en", help="language (default en)")
     _style_option(parse)
     parse.add_argument("--json", action="store_true", help="print one JSON array of groups")
 
     voices = commands.add_parser("voices", help="list the TTS engine's voices: id, name, languages")
+    voices.set_defaults(run=_run_voices)
     voices.add_argument("--json", action="store_true", help="print one JSON array of voices")
     voices.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
                         help="the TTS engine class (default pyttsx3 on espeak-ng)")
 
     measure = commands.add_parser("measure", help="render one text with TTS and measure it")
+    measure.set_defaults(run=_run_measure)
     measure.add_argument("text", metavar="TEXT")
     _voice_options(measure)
     _cache_options(measure)
 
     serve = commands.add_parser("serve", help="answer SuperCollider over OSC")
+    serve.set_defaults(run=_run_serve)
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-    serve.add_argument("--port", type=_port, default=57140, help="UDP port, 0 for any free one (default 57140)")
+    serve.add_argument("--port", type=argtypes.port, default=57140, help="UDP port, 0 for any free one (default 57140)")
     serve.add_argument("--parent-pid", type=int, default=None, metavar="PID",
                        help="exit when this process (the sclang that started us) is gone")
-    serve.add_argument("--tts-workers", type=_count, default=2, metavar="N", help="TTS processes (default 2)")
-    serve.add_argument("--prefetch", type=_lookahead, default=0, metavar="N",
+    serve.add_argument("--tts-workers", type=argtypes.count, default=2, metavar="N", help="TTS processes (default 2)")
+    serve.add_argument("--prefetch", type=argtypes.lookahead, default=0, metavar="N",
                        help="with each group, render the next N on the TTS workers at once (faster, but the "
                             "sound then depends on timing: default 0)")
     serve.add_argument("--tts-after-stdin", action="store_true",
@@ -166,11 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
     _cache_options(serve)
 
     render = commands.add_parser("render", help="render texts offline (NRT), four files for each")
+    render.set_defaults(run=_run_render)
     render.add_argument("files", nargs="+", metavar="FILE", help="texts (UTF-8), rendered in one session")
     render.add_argument("--out", required=True, metavar="DIR", help="output folder")
     render.add_argument("--preset", default="neutral", metavar="NAME",
                         help="a preset of BreathParams (its help lists them), e.g. calm (default neutral)")
-    render.add_argument("--set", action="append", default=[], type=_setting, metavar="name=value",
+    render.add_argument("--set", action="append", default=[], type=argtypes.setting, metavar="name=value",
                         help="a BreathParams value, e.g. capacityLung=80 (repeatable)")
     render.add_argument("--stems", action="store_true", help="also keep NAME-stems.wav (sound, controls, speech)")
     render.add_argument("--dialogue", action="store_true",
@@ -184,10 +142,11 @@ def build_parser() -> argparse.ArgumentParser:
     _run_options(render)
 
     batch = commands.add_parser("batch", help="a take for every line of a CSV or JSON Lines file, resumable")
+    batch.set_defaults(run=_run_batch)
     batch.add_argument("lines", metavar="LINES", help="lines.csv or lines.jsonl: id, text, and optionally speaker, "
                                                        "preset, style, seed and any parameter")
     batch.add_argument("--out", required=True, metavar="DIR", help="output folder (takes and index.jsonl)")
-    batch.add_argument("--workers", type=_count, default=1, metavar="N",
+    batch.add_argument("--workers", type=argtypes.count, default=1, metavar="N",
                        help="sclang sessions at once, each with its own sidecar (default 1)")
     batch.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
                        help="render on this Dask distributed cluster instead (the dask extra)")
@@ -196,12 +155,14 @@ def build_parser() -> argparse.ArgumentParser:
     _run_options(batch)
 
     finish = commands.add_parser("report", help="make the four files of a take from what BreatherRender wrote")
+    finish.set_defaults(run=_run_report)
     finish.add_argument("work", metavar="WORK", help="the folder BreatherRender wrote into (with text.txt)")
     finish.add_argument("--name", required=True, help="the take's name")
     finish.add_argument("--out", required=True, metavar="DIR", help="output folder")
     finish.add_argument("--stems", action="store_true", help="the render wrote stems.wav")
 
     demo = commands.add_parser("demo", help="play a text in real time and record the take")
+    demo.set_defaults(run=_run_demo)
     demo.add_argument("--text", default=None, help="what to say (default: examples/passage.txt)")
     demo.add_argument("--text-file", default=None, metavar="FILE", help="a file to say")
     demo.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
@@ -213,10 +174,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "serve a page at http://127.0.0.1:HTTP-PORT/ that draws each character: chest and belly, head "
                     "pitch, nostrils, mouth, the state and a subtitle of the group being spoken. Frames and events "
                     "are shown at their time tags. Runs until Ctrl-C or SIGTERM.")
+    view.set_defaults(run=_run_view)
     _listen_options(view)
     view.add_argument("--http-host", default="127.0.0.1", metavar="HOST",
                       help="address to serve the page on (default 127.0.0.1)")
-    view.add_argument("--http-port", type=_port, default=8090, metavar="H",
+    view.add_argument("--http-port", type=argtypes.port, default=8090, metavar="H",
                       help="HTTP port of the page, 0 for any free one (default 8090)")
 
     record = commands.add_parser(
@@ -224,9 +186,10 @@ def build_parser() -> argparse.ArgumentParser:
         description="Listen for a mirror on --osc-port and write every frame and event, one JSON object a line, "
                     "with its time tag and arrival time (Unix seconds), until Ctrl-C, SIGTERM or --seconds. "
                     "The first line is a header; see `breather keys` for keyframes from it.")
+    record.set_defaults(run=_run_record)
     _listen_options(record)
     record.add_argument("--out", required=True, metavar="FILE", help="the take to write (.jsonl), - for stdout")
-    record.add_argument("--seconds", type=_positive_number, default=None, metavar="N",
+    record.add_argument("--seconds", type=argtypes.positive_number, default=None, metavar="N",
                         help="stop after N seconds (default: run until interrupted)")
 
     query = commands.add_parser(
@@ -235,8 +198,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "HTTP port PORT, receive that client's frames on UDP port PORT (their latest values are each "
                     "method's VALUE; a WebSocket on PORT streams them: LISTEN), and advertise the service as "
                     "_oscjson._tcp with zeroconf. Runs until Ctrl-C, SIGTERM or the end of --parent-pid.")
+    query.set_defaults(run=_run_oscquery)
     query.add_argument("--description", required=True, metavar="FILE", help="the client's description (JSON)")
-    query.add_argument("--port", type=_fixed_port, required=True, metavar="PORT",
+    query.add_argument("--port", type=argtypes.fixed_port, required=True, metavar="PORT",
                        help="TCP port of the HTTP server and UDP port of the mirror client (1..65535)")
     query.add_argument("--host", default="127.0.0.1", help="address to bind and advertise (default 127.0.0.1)")
     query.add_argument("--parent-pid", type=int, default=None, metavar="PID",
@@ -249,8 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "recording of `breather record` (take.jsonl, timed by its time tags) or from the NAME-frames.csv "
                     "of `breather render` or `breather demo`. The state is held, not interpolated; breath groups "
                     "come along as markers (JSON). examples/blender_import_breath.py keys a Blender rig from the JSON.")
+    keys.set_defaults(run=_run_keys)
     keys.add_argument("take", metavar="TAKE", help="take.jsonl (breather record) or NAME-frames.csv")
-    keys.add_argument("--fps", type=_fps, default=24.0, metavar="F",
+    keys.add_argument("--fps", type=argtypes.fps, default=24.0, metavar="F",
                       help="frames per second of the keys: 24, 25, 30, 50, 60 or any up to 1000 (default 24)")
     keys.add_argument("--format", choices=list(keyframes.FORMATS), default="json", help="json (default) or csv")
     keys.add_argument("--clock", choices=list(keyframes.CLOCKS), default="tag",
@@ -270,26 +235,13 @@ def _run_options(parser: argparse.ArgumentParser) -> None:
 def _listen_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--osc-host", default="127.0.0.1", metavar="HOST",
                         help="address to receive the mirror on (default 127.0.0.1)")
-    parser.add_argument("--osc-port", type=_port, default=9000, metavar="P",
+    parser.add_argument("--osc-port", type=argtypes.port, default=9000, metavar="P",
                         help="UDP port the mirror sends to, 0 for any free one (default 9000)")
 
 
 
-def _setting(value: str) -> tuple[str, float]:
-    name, sep, number = value.partition("=")
-    if not sep or not name.strip().isidentifier():
-        raise argparse.ArgumentTypeError(f"{value!r} is not name=value")
-    try:
-        parsed = float(number)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{name}: {number!r} is not a number") from None
-    if parsed != parsed or parsed in (float("inf"), float("-inf")):
-        raise argparse.ArgumentTypeError(f"{name}: {number!r} is not a finite number")
-    return name.strip(), parsed
-
-
 def _voice_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--rate", type=_positive_number, default=float(DEFAULT_RATE), metavar="R",
+    parser.add_argument("--rate", type=argtypes.positive_number, default=float(DEFAULT_RATE), metavar="R",
                         help=f"speech rate in words per minute (default {DEFAULT_RATE:g})")
     parser.add_argument("--volume", type=float, default=1.0, metavar="V", help="TTS volume 0..1 (default 1)")
     parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the engine's)")
@@ -297,9 +249,9 @@ def _voice_options(parser: argparse.ArgumentParser) -> None:
 
 def _cache_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cache", default=None, metavar="DIR", help="render cache directory")
-    parser.add_argument("--cache-max-mb", type=_positive_number, default=512, metavar="MB",
+    parser.add_argument("--cache-max-mb", type=argtypes.positive_number, default=512, metavar="MB",
                         help="bound of the render cache (default 512)")
-    parser.add_argument("--tts-timeout", type=_positive_number, default=tts.DEFAULT_TIMEOUT, metavar="S",
+    parser.add_argument("--tts-timeout", type=argtypes.positive_number, default=tts.DEFAULT_TIMEOUT, metavar="S",
                         help=f"seconds a render may take (default {tts.DEFAULT_TIMEOUT:g})")
     parser.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
                         help="the TTS engine class (default pyttsx3 on espeak-ng)")
@@ -399,64 +351,14 @@ def _run_measure(args: argparse.Namespace) -> str:
 
 
 def _run_serve(args: argparse.Namespace) -> str:
-    close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
-    renderer = _renderer(args, workers=args.tts_workers, start=not args.tts_after_stdin)
-    inbox_dir = Path(args.inbox) if args.inbox else renderer.cache.directory / "inbox"
     try:
-        inbox = Inbox(inbox_dir)
-    except OSError as error:
-        renderer.close()
-        raise UsageError(f"cannot use inbox {inbox_dir}: {error.strerror or error}") from None
-    try:
-        service = SidecarService(renderer, inbox, args.host, args.port, prefetch=args.prefetch)
-    except OSError as error:
-        renderer.close()
-        inbox.close()
-        raise UsageError(f"cannot listen on {args.host}:{args.port}: {error.strerror or error}") from None
-    log_path = Path(args.log_file) if args.log_file else default_log_path(service.port)
-    if renderer.start_error:
-        print(f"breather: warning: {renderer.start_error}; groups get estimated durations", file=sys.stderr)
-    try:
-        start_log(log_path, private_folder=args.log_file is None)
-    except OSError as error:
-        service.close()
-        raise UsageError(f"cannot write the log {log_path}: {error.strerror or error}") from None
-    log = logging.getLogger("breather.serve")
-    log.info("breather %s serving on %s:%d (pid %d), inbox %s, log %s", __version__, service.host, service.port,
-             os.getpid(), inbox.path, log_path)
-    if renderer.start_error:
-        log.warning("%s; groups get estimated durations", renderer.start_error)
-    service.stop_on_signals()
-    if args.tts_after_stdin:
-        threading.Thread(target=_start_after_stdin, args=(renderer, log), daemon=True).start()
-    else:
-        threading.Thread(target=_warm_up, daemon=True).start()
-    if args.parent_pid is not None:
-        service.stop_when_parent_exits(args.parent_pid)
-    try:
-        print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()}, log {log_path})", flush=True)
-    except BrokenPipeError:  # nobody reads our output; serve all the same
-        sys.stdout = open(os.devnull, "w")
-    service.serve_forever()
+        service.run(lambda start: _renderer(args, workers=args.tts_workers, start=start), args.host, args.port,
+                    prefetch=args.prefetch, inbox=Path(args.inbox) if args.inbox else None,
+                    log_file=Path(args.log_file) if args.log_file else None, parent_pid=args.parent_pid,
+                    tts_after_stdin=args.tts_after_stdin)
+    except service.StartError as error:
+        raise UsageError(str(error)) from None
     return ""
-
-
-def _warm_up() -> None:
-    """Load now what the first group needs: the pronouncing dictionary (11 MiB, 0.2 s);
-    soundfile and numpy (measure imports them where it uses them); num2words and pyphen
-    (normalize and syllables: for numbers, and for words the dictionary does not list)."""
-    syllables.count_word("warm")
-    for module in ("soundfile", "num2words", "pyphen"):
-        importlib.import_module(module)
-
-
-def _start_after_stdin(renderer: speech.SpeechRenderer, log: logging.Logger) -> None:
-    """``serve --tts-after-stdin``: once stdin is closed, warm up and start the TTS workers."""
-    sys.stdin.buffer.read()
-    threading.Thread(target=_warm_up, daemon=True).start()
-    renderer.pool.start()
-    if renderer.start_error:
-        log.warning("%s; groups get estimated durations", renderer.start_error)
 
 
 def _run_render(args: argparse.Namespace) -> str:
@@ -616,7 +518,7 @@ def _run_oscquery(args: argparse.Namespace) -> str:
     from breather import oscquery  # zeroconf and websockets are imported only here
     from breather.oscquery_tree import Description, DescriptionError
 
-    close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
+    service.close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
     try:
         description = Description.from_json(Path(args.description).read_text(encoding="utf-8"))
     except OSError as error:
@@ -677,13 +579,9 @@ def _default_passage() -> Path:
 def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="breather: %(message)s")
     parser = build_parser()
-    commands = {"syllables": _run_syllables, "parse": _run_parse, "voices": _run_voices, "measure": _run_measure,
-                "serve": _run_serve, "render": _run_render, "batch": _run_batch, "report": _run_report,
-                "demo": _run_demo, "view": _run_view, "record": _run_record, "oscquery": _run_oscquery,
-                "keys": _run_keys}
     try:
         args = parser.parse_args(argv)
-        output = commands[args.command](args)
+        output = args.run(args)
     except UsageError as error:
         print(f"breather: {error}", file=sys.stderr)
         return error.status

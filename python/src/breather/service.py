@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
+import importlib
 import io
 import logging
 import logging.handlers
@@ -45,6 +46,7 @@ import socket
 import stat
 import sys
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -74,7 +76,7 @@ from breather.protocol import (
     parse_request,
 )
 from breather.speech import SpeechRenderer
-from breather.syllables import check_language
+from breather.syllables import check_language, count_word
 from breather.texts import MAX_HELD_BYTES, HeldText, Inbox, TextStore, check_text_id
 from breather.tts import VoiceSettings
 
@@ -363,6 +365,76 @@ def alive(pid: int) -> bool:
 
 
 # --- the process around the service (breather serve) -----------------------------------
+class StartError(Exception):
+    """The service could not start (an inbox, a port or a log it cannot use); the message says why."""
+
+
+def run(make_renderer: Callable[[bool], SpeechRenderer], host: str = "127.0.0.1", port: int = 0, *,
+        prefetch: int = 0, inbox: Path | None = None, log_file: Path | None = None, parent_pid: int | None = None,
+        tts_after_stdin: bool = False) -> None:
+    """``breather serve``: start the service in this process and serve until a signal, or until
+    `parent_pid` is gone. `make_renderer(start)` makes the renderer (its TTS workers started at
+    once if `start`); with `tts_after_stdin` they start only once stdin is closed. Prints the
+    line sclang waits for on stdout; raises StartError before serving if it cannot start."""
+    close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
+    renderer = make_renderer(not tts_after_stdin)
+    inbox_dir = inbox if inbox is not None else renderer.cache.directory / "inbox"
+    try:
+        texts = Inbox(inbox_dir)
+    except OSError as error:
+        renderer.close()
+        raise StartError(f"cannot use inbox {inbox_dir}: {error.strerror or error}") from None
+    try:
+        service = SidecarService(renderer, texts, host, port, prefetch=prefetch)
+    except OSError as error:
+        renderer.close()
+        texts.close()
+        raise StartError(f"cannot listen on {host}:{port}: {error.strerror or error}") from None
+    log_path = log_file if log_file is not None else default_log_path(service.port)
+    if renderer.start_error:
+        print(f"breather: warning: {renderer.start_error}; groups get estimated durations", file=sys.stderr)
+    try:
+        start_log(log_path, private_folder=log_file is None)
+    except OSError as error:
+        service.close()
+        raise StartError(f"cannot write the log {log_path}: {error.strerror or error}") from None
+    serve_log = logging.getLogger("breather.serve")
+    serve_log.info("breather %s serving on %s:%d (pid %d), inbox %s, log %s", __version__, service.host,
+                   service.port, os.getpid(), texts.path, log_path)
+    if renderer.start_error:
+        serve_log.warning("%s; groups get estimated durations", renderer.start_error)
+    service.stop_on_signals()
+    if tts_after_stdin:
+        threading.Thread(target=_start_after_stdin, args=(renderer, serve_log), daemon=True).start()
+    else:
+        threading.Thread(target=_warm_up, daemon=True).start()
+    if parent_pid is not None:
+        service.stop_when_parent_exits(parent_pid)
+    try:
+        print(f"breather: serving on {service.host}:{service.port} (pid {os.getpid()}, log {log_path})", flush=True)
+    except BrokenPipeError:  # nobody reads our output; serve all the same
+        sys.stdout = open(os.devnull, "w")
+    service.serve_forever()
+
+
+def _warm_up() -> None:
+    """Load now what the first group needs: the pronouncing dictionary (11 MiB, 0.2 s);
+    soundfile and numpy (measure imports them where it uses them); num2words and pyphen
+    (normalize and syllables: for numbers, and for words the dictionary does not list)."""
+    count_word("warm")
+    for module in ("soundfile", "num2words", "pyphen"):
+        importlib.import_module(module)
+
+
+def _start_after_stdin(renderer: SpeechRenderer, serve_log: logging.Logger) -> None:
+    """``serve --tts-after-stdin``: once stdin is closed, warm up and start the TTS workers."""
+    sys.stdin.buffer.read()
+    threading.Thread(target=_warm_up, daemon=True).start()
+    renderer.pool.start()
+    if renderer.start_error:
+        serve_log.warning("%s; groups get estimated durations", renderer.start_error)
+
+
 def close_inherited_sockets() -> list[int]:
     """Close every socket this process inherited, and say which descriptors they were.
 
