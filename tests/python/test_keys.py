@@ -11,7 +11,7 @@ import pytest
 from commands import breather
 
 from breather import keys
-from breather.report import Frame, frames_csv
+from breather.takefiles import Frame, frames_csv
 
 
 def frame_line(name, counter, tag, lung, state="idle", time_=None, arrived=None, **values):

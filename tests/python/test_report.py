@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import soundfile
 
-from breather import report, stats
-from breather.report import FRAME_COLUMNS, Frame, ReportError
+from breather import plot, protocol, report, stats, takefiles
+from breather.takefiles import FRAME_COLUMNS, Frame, ReportError
 
 TEXT = "Hello there. Bye."
 TIMELINE = ("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n"
@@ -31,6 +31,11 @@ def render_frames(seconds: float) -> np.ndarray:
     return values
 
 
+def frames_of(values: np.ndarray, rate: float) -> list[Frame]:
+    """The frames of rows of seven control values, `rate` a second: what FramesFile must read."""
+    return [Frame(k / rate, protocol.state_label(v[6]), *v[:6], k + 1) for k, v in enumerate(values.tolist())]
+
+
 def write_render_work(work, info="frameRate\t30\nsampleRate\t48000\n", seconds=1.0, rate=48000):
     soundfile.write(str(work / "take.wav"), np.zeros((int(rate * seconds), 2)), rate, subtype="PCM_16")
     values = render_frames(seconds)
@@ -52,7 +57,7 @@ def test_the_demo_frames_become_the_offline_csv_format(tmp_path):
     write_demo_work(tmp_path)
     take = report.take_from_demo("demo", TEXT, tmp_path)
     assert take.frames[0] == Frame(0.0166666666666667, "expiration", 0.123456789, 0.5, 0.25, 3.14159265, 0, 1, 118)
-    assert report.frames_csv(take.frames) == (
+    assert takefiles.frames_csv(take.frames) == (
         "time,state,lung,thorax,abdomen,neck,nostril,mouth,frame\n"
         "0.016667,expiration,0.123457,0.500000,0.250000,3.141593,0.000000,1.000000,118\n"
         "0.033333,inspiration,0.200000,0.500000,0.250000,3.000000,0.750000,0.000000,119\n")
@@ -77,9 +82,9 @@ def test_offline_frames_follow_the_frame_rate_of_info_tsv(tmp_path):
     assert [f.time for f in take.frames[:3]] == [0, 1 / 30, 2 / 30]
     assert [f.frame for f in take.frames[:3]] == [1, 2, 3]
     assert {f.state for f in take.frames} == {"inspiration"}
-    header = report.frames_csv(take.frames).splitlines()[0]
-    assert header.split(",") == FRAME_COLUMNS == ["time", "state", "lung", "thorax", "abdomen", "neck", "nostril",
-                                                  "mouth", "frame"]
+    header = takefiles.frames_csv(take.frames).splitlines()[0]
+    assert header.split(",") == FRAME_COLUMNS == list(protocol.FRAME_COLUMNS) == [
+        "time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame"]
 
 
 @pytest.mark.parametrize("info, message", [
@@ -102,7 +107,7 @@ def test_write_take_writes_the_files_of_a_take(tmp_path):
     assert [p.name for p in paths] == ["live.wav", "live-frames.csv", "live-breaths.json", "live-stats.json",
                                        "live.png"]
     assert all(p.stat().st_size > 0 for p in paths)
-    assert (tmp_path / "live-frames.csv").read_text() == report.frames_csv(take.frames)
+    assert (tmp_path / "live-frames.csv").read_text() == takefiles.frames_csv(take.frames)
     assert json.loads((tmp_path / "live-breaths.json").read_text())[1]["speech_end"] == 2.5
     assert json.loads((tmp_path / "live-stats.json").read_text())["groups"] == len(take.breaths)
     assert not (tmp_path / "demo.wav").exists(), "the recording was moved, not copied"
@@ -115,8 +120,8 @@ def test_a_windows_mean_square_is_that_of_its_float_samples_exactly(tmp_path, su
     rng = np.random.default_rng(7)
     path = tmp_path / "take.wav"
     soundfile.write(str(path), rng.uniform(-1, 1, (48000, channels)).astype(np.float32), 8000, subtype=subtype)
-    sound = report.Sound(path=path, channels=2)
-    in_memory = report.Sound(sound[0:len(sound)], 8000)
+    sound = takefiles.Sound(path=path, channels=2)
+    in_memory = takefiles.Sound(sound[0:len(sound)], 8000)
     for start, stop in [(0, 1), (0, 48000), (123, 4567), (47000, 48000)]:
         window = np.asarray(sound[start:stop], dtype=np.float64)
         assert window.shape[1] == 2
@@ -126,18 +131,18 @@ def test_a_windows_mean_square_is_that_of_its_float_samples_exactly(tmp_path, su
 
 
 def test_a_long_take_is_read_in_blocks_and_plotted_as_an_overview_and_pages(tmp_path, monkeypatch):
-    monkeypatch.setattr(report, "BLOCK_FRAMES", 1000)  # many blocks, as an hour-long take has
-    seconds = report.PAGE_SECONDS * 2 + 10
+    monkeypatch.setattr(plot, "BLOCK_FRAMES", 1000)  # many blocks, as an hour-long take has
+    seconds = plot.PAGE_SECONDS * 2 + 10
     write_render_work(tmp_path, seconds=seconds, rate=8000)
     rng = np.random.default_rng(1)
     sound = rng.uniform(-0.5, 0.5, (int(8000 * seconds), 2)).astype(np.float32)
     soundfile.write(str(tmp_path / "take.wav"), sound, 8000, subtype="PCM_16")
     take = report.take_from_render("long", TEXT, tmp_path, stems=False)
-    assert isinstance(take.frames, report.FramesFile) and len(take.frames) == int(30 * seconds)
+    assert isinstance(take.frames, takefiles.FramesFile) and len(take.frames) == int(30 * seconds)
     assert list(take.frames)[1234] == take.frames[1234] == take.frames[1234:1235][0]
     whole, _ = soundfile.read(str(tmp_path / "take.wav"), dtype="float32", always_2d=True)
     assert stats.take_stats(take.breaths, take.audio, 8000) == stats.take_stats(take.breaths, whole, 8000)
-    expected_csv = report.frames_csv(report.frames_from_buffer(render_frames(seconds), seconds, 30))
+    expected_csv = takefiles.frames_csv(frames_of(render_frames(seconds)[:int(30 * seconds)], 30))
     out = tmp_path / "out"
     out.mkdir()
     paths = report.write_take(out, take)
@@ -158,6 +163,6 @@ def test_no_plot_writes_no_png(tmp_path):
 
 def test_the_envelope_is_each_columns_minimum_and_maximum():
     audio = np.arange(40, dtype=np.float32).reshape(20, 2)  # channel mean: 0.5, 2.5, ...
-    x, low, high = report.envelope(report.Sound(audio, 10), 0, 20, columns=4)
+    x, low, high = plot.envelope(takefiles.Sound(audio, 10), 0, 20, columns=4)
     assert list(low) == [0.5, 10.5, 20.5, 30.5] and list(high) == [8.5, 18.5, 28.5, 38.5]
     assert list(x) == [0.25, 0.75, 1.25, 1.75]

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 import soundfile
 
-from breather import batch, report, takes, tts
+from breather import batch, report, takefiles, takes, tts
 from breather.plotting import PLOT_MISSING, can_plot
 from breather.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE
@@ -210,7 +210,7 @@ def render(script: Script, name: str, out: Path, breath_sounds: Path | None = No
             progress.phase(f"writing {name}")
         try:
             files = _finish(work, script, name, plot)
-        except report.ReportError as error:
+        except takefiles.ReportError as error:
             raise takes.TakeError(f"the render is incomplete: {error}") from None
         except OSError as error:  # a full disk, most likely
             raise takes.TakeError(f"cannot write the take into {out}: {error.strerror or error}", 2) from None
@@ -233,9 +233,9 @@ def _finish(work: Path, script: Script, name: str, plot: bool) -> list[Path]:
         for i, turn in enumerate(script.turns)]
     for c, stem in zip(names, stems, strict=True):
         folder = work / c
-        audio = report.Sound(path=stem, channels=2)
-        frames = report.FramesFile(folder / "frames", audio.seconds, report.frame_rate(folder / "info.tsv"))
-        groups = report.breaths(script.text_of(c), report.read_timeline(folder / "timeline.tsv"))
+        audio = takefiles.Sound(path=stem, channels=2)
+        frames = takefiles.FramesFile(folder / "frames", audio.seconds, takefiles.frame_rate(folder / "info.tsv"))
+        groups = takefiles.breaths(script.text_of(c), takefiles.read_timeline(folder / "timeline.tsv"))
         own = [i for i, turn in enumerate(script.turns) if turn.name == c]
         starts = np.cumsum([0] + [len(script.turns[i].text) + 1 for i in own])  # where each turn begins in the text
         for k, group in enumerate(groups):
@@ -243,7 +243,7 @@ def _finish(work: Path, script: Script, name: str, plot: bool) -> list[Path]:
             group["turn"] = turn
             report_turns[turn]["groups"].append({"character_group": k, **{key: group[key] for key in (
                 "text", "inspiration_start", "inspiration_end", "speech_start", "speech_end")}})
-        take = report.Take(f"{name}-{c}", audio, frames, groups)
+        take = takefiles.Take(f"{name}-{c}", audio, frames, groups)
         files += report.write_take(work, take, sound=stem, plot_it=plot)
     for entry in report_turns:
         spoken = entry["groups"]
@@ -260,14 +260,14 @@ def _split_stems(source: Path, mix: Path, stems: list[Path]) -> None:
     stem (24-bit stereo) and the mix (their sum, 16-bit and clipped), a block at a time."""
     with soundfile.SoundFile(str(source)) as sound:
         if sound.channels != 2 * len(stems):
-            raise report.ReportError(f"{source} has {sound.channels} channels, not {2 * len(stems)}")
+            raise takefiles.ReportError(f"{source} has {sound.channels} channels, not {2 * len(stems)}")
         rate = sound.samplerate
         outs = [soundfile.SoundFile(str(p), "w", samplerate=rate, channels=2, subtype=STEM_SUBTYPE, format="WAV")
                 for p in stems]
         try:
             with soundfile.SoundFile(str(mix), "w", samplerate=rate, channels=2, subtype="PCM_16",
                                      format="WAV") as mixed:
-                for block in sound.blocks(report.BLOCK_FRAMES, dtype="float32", always_2d=True):
+                for block in sound.blocks(takefiles.BLOCK_FRAMES, dtype="float32", always_2d=True):
                     pairs = block.reshape(len(block), len(stems), 2)
                     for k, f in enumerate(outs):
                         f.write(pairs[:, k, :])

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from breather.protocol import State
+from breather.protocol import FRAME_COLUMNS, State
 
 FORMAT = "breather-keys"
 VERSION = 1
@@ -122,11 +122,9 @@ def read_recording(lines: Iterable[str], clock: str, path: str) -> dict[str, Tra
 
 def read_frames_csv(lines: list[str], name: str, path: str) -> dict[str, Track]:
     """The track of a take's ``NAME-frames.csv`` (FRAME_COLUMNS)."""
-    from breather.report import FRAME_COLUMNS  # here, not at the top: report loads numpy (see cli)
-
     rows = csv.reader(lines)
     head = next(rows, None)
-    if head != FRAME_COLUMNS:
+    if head != list(FRAME_COLUMNS):
         raise KeysError(f"{path} does not start with the header {','.join(FRAME_COLUMNS)!r} of NAME-frames.csv")
     track = Track()
     for number, row in enumerate(rows, 2):

@@ -1,6 +1,6 @@
 """Whether a take's plot can be drawn: matplotlib, found without importing it.
 
-Apart from ``report`` (numpy, soundfile), so that a command can check before it starts
+Apart from ``plot`` (numpy, soundfile), so that a command can check before it starts
 without loading them: ``breather render`` holds no numpy while sclang compiles its class
 library, the render's peak of memory.
 """

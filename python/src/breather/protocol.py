@@ -330,6 +330,9 @@ DEFAULT_RATE = 175  # words per minute: espeak-ng's default, prosodyRate 1
 # The tools that read a mirror (``breather.mirror``: view, record, keys) take these tables.
 MIRROR_PREFIX = "/breather"
 MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state")
+# The columns of a take's NAME-frames.csv (``takefiles`` writes it, ``keys`` reads it): a frame's
+# time and state, its six control values, and its counter.
+FRAME_COLUMNS: tuple[str, ...] = ("time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame")
 # /breather/<name>/frame: the counter, the frame's time (seconds since the character started,
 # on the events' clock: its bundle's time tag less the character's latency), then the seven
 # values; the state travels as its code (State).

@@ -286,7 +286,7 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
                "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
         run_with_sidecar("render.scd", env, work, port, limit=600 + sum(len(t) for _, t in texts) / 20,
                          sizes=[len(t.encode("utf-8")) for _, t in texts], plot=plot, progress=progress)
-        from breather import report  # only now (see _finish)
+        from breather import takefiles  # only now (see _finish)
 
         try:
             finished = []
@@ -294,7 +294,7 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
                 if progress is not None:
                     progress.phase(f"writing {name}")
                 finished.append(_finish(work / f"take-{i}", name, stems, text, plot))
-        except report.ReportError as error:
+        except takefiles.ReportError as error:
             raise TakeError(f"the render is incomplete: {error}") from None
         except OSError as error:  # a full disk, most likely
             raise TakeError(f"cannot write the take into {out}: {error.strerror or error}", 2) from None
@@ -323,10 +323,10 @@ def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, li
 def _load_report(plot: bool) -> None:
     """Import what writing a take needs: numpy and soundfile (0.2 s), and with `plot` the plotting
     library (about as long as the plot)."""
-    from breather import report
+    from breather import plot as take_plot  # with it takefiles: numpy and soundfile
 
     if plot:
-        report.load_plotting()
+        take_plot.load_plotting()
 
 
 def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) -> list[Path]:
@@ -412,12 +412,12 @@ def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED) -> 
                "BREATHER_SIDECAR_PORT": str(free_port()), "BREATHER_SEED": str(seed)}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
         output = run_sclang("demo.scd", env, work, limit=120 + len(text) * 0.3)
-        from breather import report  # see _finish
+        from breather import report, takefiles  # see _finish
 
         try:
             take = report.take_from_demo(name, text, work)
             files = report.write_take(work, take, sound=work / "demo.wav")
-        except (report.ReportError, OSError) as error:
+        except (takefiles.ReportError, OSError) as error:
             raise TakeError(f"the demo's take is incomplete: {error}") from None
         summary = re.search(r"DEMO-OK (.*)", output)
         if summary:
