@@ -23,3 +23,15 @@ def test_a_bar_without_a_terminal_counts_and_draws_nothing(capsys):
     bar.close()
     assert bar.done == 3 and capsys.readouterr().err == ""
     assert Progress.for_terminal(quiet=True).stream is None
+
+
+def test_the_bar_redraws_at_most_ten_times_a_second_and_shows_the_end():
+    stream = io.StringIO()
+    bar = Progress(stream)
+    bar.start(1000, "render")
+    for done in range(1, 1001):
+        bar.update(done)
+    drawn = stream.getvalue().split("\r")
+    assert len(drawn) < 50, "a thousand updates in a moment are not a thousand redraws"
+    assert drawn[-1].startswith("render [" + "#" * 30 + "] 100%")
+    bar.close()

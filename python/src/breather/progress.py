@@ -1,19 +1,37 @@
-"""A progress bar on stderr for the long offline commands (``render``, ``batch``).
+"""A progress bar on stderr for the long offline commands (``render``, ``batch``), drawn by tqdm.
 
 It draws only when stderr is a terminal and ``--quiet`` was not given, so that piped or
 logged output stays clean; it redraws at most ``REDRAW_HZ`` times a second, on one line,
 and ``close`` clears that line. A bar that does not draw still counts, so the callers
-never ask whether it is on.
+never ask whether it is on. The line reads ``label [####......]  40% 2/5 lines, 12 s left``:
+the counts only with a unit, the time left once a fiftieth is done.
 """
 
 from __future__ import annotations
 
 import sys
-import time
-from typing import TextIO
+from collections.abc import MutableMapping
+from typing import Any, TextIO
+
+from tqdm import tqdm
 
 REDRAW_HZ = 10
 WIDTH = 30  # characters of the bar itself
+BAR_FORMAT = "{desc} [{bar:" + str(WIDTH) + "}] {percentage:3.0f}%{counts}{left}"  # tqdm fills in the fields
+
+
+class _Bar(tqdm):
+    """tqdm with the two fields of BAR_FORMAT it has not: the counts and the time left
+    (tqdm's documented way: a ``format_dict`` with more in it)."""
+
+    @property
+    def format_dict(self) -> MutableMapping[str, Any]:
+        d = super().format_dict
+        done, total, elapsed = d["n"], d["total"] or 0, d["elapsed"]
+        share = done / total if total > 0 else 0.0
+        d["left"] = f", {elapsed / share - elapsed:.0f} s left" if 0.02 < share < 1 else ""
+        d["counts"] = f" {done:g}/{total:g} {d['unit']}" if d["unit"] else ""
+        return d
 
 
 class Progress:
@@ -25,9 +43,7 @@ class Progress:
         self.total = 0.0
         self.done = 0.0
         self.label = ""
-        self._started = time.monotonic()
-        self._drawn = 0.0
-        self._width = 0
+        self._bar: _Bar | None = None
 
     @classmethod
     def for_terminal(cls, quiet: bool = False, unit: str = "") -> Progress:
@@ -37,44 +53,33 @@ class Progress:
 
     def start(self, total: float, label: str = "") -> None:
         self.total, self.done, self.label = float(total), 0.0, label
-        self._started = time.monotonic()
-        self._draw(force=True)
+        if self.stream is None:
+            return
+        if self._bar is None:
+            # smoothing=0: the time left from the average rate since the start, not a recent one.
+            self._bar = _Bar(total=self.total, desc=label, file=self.stream, unit=self.unit, bar_format=BAR_FORMAT,
+                             ascii=".#", mininterval=1 / REDRAW_HZ, miniters=0, smoothing=0, leave=False)
+        else:
+            self._bar.reset(total=self.total)
+            self._bar.set_description_str(label, refresh=True)
 
     def update(self, done: float) -> None:
         self.done = min(float(done), self.total) if self.total else float(done)
-        self._draw()
+        if self._bar is not None:
+            self._bar.update(self.done - self._bar.n)
+            if self.done >= self.total:
+                self._bar.refresh()  # the end is drawn, however soon it comes
 
     def advance(self, amount: float = 1.0) -> None:
         self.update(self.done + amount)
 
     def phase(self, label: str) -> None:
         self.label = label
-        self._draw(force=True)
-
-    def line(self) -> str:
-        """The bar as it is drawn: label, bar, percent, counts and time left."""
-        share = self.done / self.total if self.total > 0 else 0.0
-        filled = int(share * WIDTH)
-        elapsed = time.monotonic() - self._started
-        left = f", {elapsed / share - elapsed:.0f} s left" if 0.02 < share < 1 else ""
-        counts = f" {self.done:g}/{self.total:g}{(' ' + self.unit) if self.unit else ''}" if self.unit else ""
-        return f"{self.label} [{'#' * filled}{'.' * (WIDTH - filled)}] {share * 100:3.0f}%{counts}{left}"
-
-    def _draw(self, force: bool = False) -> None:
-        if self.stream is None:
-            return
-        now = time.monotonic()
-        if not force and now - self._drawn < 1 / REDRAW_HZ and self.done < self.total:
-            return
-        self._drawn = now
-        text = self.line()
-        self.stream.write("\r" + text.ljust(self._width))
-        self.stream.flush()
-        self._width = len(text)
+        if self._bar is not None:
+            self._bar.set_description_str(label, refresh=True)
 
     def close(self) -> None:
         """Clear the bar's line."""
-        if self.stream is not None and self._width:
-            self.stream.write("\r" + " " * self._width + "\r")
-            self.stream.flush()
-            self._width = 0
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
