@@ -6,7 +6,7 @@ every seventh word of each repetition after the first three swapped for another 
 run), so that no breath group repeats an earlier one and a cold render cache is cold for
 every group. ``run_measured`` runs a command and samples the resident memory of its whole
 process tree (and of any sidecar it started, which is re-parented when its starter quits)
-and the CPU time of each of its processes every 0.05 s from /proc. (The sidecar stays in
+and the CPU time of each of its processes every 0.05 s, with psutil. (The sidecar stays in
 the tree: ``breather render`` starts it.)
 """
 
@@ -20,10 +20,12 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
-HERE = Path(__file__).parent
-sys.path.insert(0, str(HERE / "python"))  # procstat, shared with the crowd test
+import psutil
 
-from procstat import process_stats  # noqa: E402
+HERE = Path(__file__).parent
+sys.path.insert(0, str(HERE / "python"))  # processes, shared with the crowd test
+
+from processes import process_stats  # noqa: E402
 
 GENRES = HERE / "python" / "data" / "genres"
 WORDS_PER_MINUTE = 150
@@ -73,14 +75,11 @@ def tree_memory_kb(pids: list[int]) -> tuple[int, int]:
     rss = pss = 0
     for pid in pids:
         try:
-            rollup = Path(f"/proc/{pid}/smaps_rollup").read_text()
-        except OSError:
+            memory = psutil.Process(pid).memory_full_info()
+        except psutil.Error:  # gone meanwhile, or not ours to read
             continue
-        for line in rollup.splitlines():
-            if line.startswith("Rss:"):
-                rss += int(line.split()[1])
-            elif line.startswith("Pss:"):
-                pss += int(line.split()[1])
+        rss += memory.rss // 1024
+        pss += memory.pss // 1024
     return rss, pss
 
 

@@ -22,7 +22,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from procstat import cpu_seconds
+from processes import cpu_seconds
 from sclang import ROOT, start_sclang
 
 from breather.mirror import timed_messages

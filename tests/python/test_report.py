@@ -33,7 +33,10 @@ def render_frames(seconds: float) -> np.ndarray:
 
 def frames_of(values: np.ndarray, rate: float) -> list[Frame]:
     """The frames of rows of seven control values, `rate` a second: what FramesFile must read."""
-    return [Frame(k / rate, protocol.state_label(v[6]), *v[:6], k + 1) for k, v in enumerate(values.tolist())]
+    frames = []
+    for k, (lung, thorax, abdomen, neck, nostril, mouth, state) in enumerate(values.tolist()):
+        frames.append(Frame(k / rate, protocol.state_label(state), lung, thorax, abdomen, neck, nostril, mouth, k + 1))
+    return frames
 
 
 def write_render_work(work, info="frameRate\t30\nsampleRate\t48000\n", seconds=1.0, rate=48000):

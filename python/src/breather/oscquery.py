@@ -36,6 +36,7 @@ import urllib.parse
 from collections.abc import Callable
 from typing import Any
 
+import psutil
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message import OscMessage
 from websockets.asyncio.server import ServerConnection, broadcast, serve
@@ -47,7 +48,6 @@ from zeroconf.asyncio import AsyncZeroconf
 from breather.loopback_http import host_allowed, is_loopback, response, run_until_signalled
 from breather.mirror import Complaints, Problem, listen_socket, timed_messages
 from breather.oscquery_tree import Description, Node, build_tree, find
-from breather.service import alive
 
 log = logging.getLogger("breather.oscquery")
 
@@ -283,7 +283,7 @@ def _all_ipv4() -> list[str]:
 async def _watch_parent(pid: int, stop: asyncio.Event) -> None:
     while not stop.is_set():
         await asyncio.sleep(PARENT_CHECK)
-        if not alive(pid):
+        if not psutil.pid_exists(pid):
             log.warning("parent process %d is gone: stopping", pid)
             stop.set()
 

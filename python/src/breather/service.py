@@ -52,6 +52,7 @@ from pathlib import Path
 from typing import Any
 
 import platformdirs
+import psutil
 from pythonosc.osc_packet import OscPacket
 
 from breather import __version__
@@ -347,21 +348,11 @@ class SidecarService:
         """Exit when the process that started us (sclang) is gone."""
         def watch() -> None:
             while not self._stopping.wait(0.5):
-                if not alive(parent_pid):
+                if not psutil.pid_exists(parent_pid):
                     log.warning("parent process %d is gone: stopping", parent_pid)
                     self.stop()
                     return
         threading.Thread(target=watch, daemon=True, name="breather-parent-watch").start()
-
-
-def alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 # --- the process around the service (breather serve) -----------------------------------
