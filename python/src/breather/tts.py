@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import ctypes.util
 import difflib
 import importlib
 import multiprocessing
@@ -27,6 +28,7 @@ import queue
 import threading
 import time
 import wave
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -107,68 +109,125 @@ def estimate_duration(syllables: int, rate: float = DEFAULT_RATE) -> float:
 
 class _EspeakVoice(ctypes.Structure):
     """espeak_VOICE of espeak-ng's speak_lib.h. ``languages`` is read as raw memory: it holds
-    several entries, each a priority byte and a NUL-terminated code, ended by a zero byte,
-    and pyttsx3's binding (a c_char_p) reads only the first."""
+    several entries, each a priority byte and a NUL-terminated code, ended by a zero byte
+    (pyttsx3's voice list gives only the first)."""
 
     _fields_ = [("name", ctypes.c_char_p), ("languages", ctypes.c_void_p), ("identifier", ctypes.c_char_p),
                 ("gender", ctypes.c_ubyte), ("age", ctypes.c_ubyte), ("variant", ctypes.c_ubyte),
                 ("xx1", ctypes.c_ubyte), ("score", ctypes.c_int), ("spare", ctypes.c_void_p)]
 
 
-def _espeak_voices(library: ctypes.CDLL) -> list[Voice]:
-    """Every voice espeak-ng lists, with all its languages; ids lower-case, as pyttsx3 gives them."""
-    prototype = ctypes.CFUNCTYPE(ctypes.POINTER(ctypes.POINTER(_EspeakVoice)), ctypes.c_void_p)
-    listed = prototype(("espeak_ListVoices", library))(None)
-    voices = []
-    i = 0
-    while listed[i]:
-        entry = listed[i].contents
-        languages = []
-        address = entry.languages
-        while address and ctypes.string_at(address, 1) != b"\0":
-            code = ctypes.string_at(address + 1)  # up to its NUL
-            languages.append(code.decode("utf-8", "replace"))
-            address += 2 + len(code)
-        identifier = (entry.identifier or b"").decode("utf-8", "replace").lower()
-        name = " ".join((entry.name or b"").decode("utf-8", "replace").split())  # "Cherokee " has a space
-        voices.append(Voice(identifier, name, tuple(languages)))
-        i += 1
-    return voices
+class _EspeakEvent(ctypes.Structure):
+    """espeak_EVENT of speak_lib.h, as far as its type (the rest is not read)."""
+
+    _fields_ = [("type", ctypes.c_int), ("unique_identifier", ctypes.c_uint), ("text_position", ctypes.c_int),
+                ("length", ctypes.c_int), ("audio_position", ctypes.c_int), ("sample", ctypes.c_int),
+                ("user_data", ctypes.c_void_p), ("id", ctypes.c_void_p)]
+
+
+_SynthCallback = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int,
+                                  ctypes.POINTER(_EspeakEvent))
+
+
+class _EspeakNG:
+    """The few calls of espeak-ng's public C API (speak_lib.h) that a render makes, on the
+    library pyttsx3 loaded (one library in the process: the same state)."""
+
+    EVENT_LIST_TERMINATED, EVENT_WORD, EVENT_MSG_TERMINATED = 0, 1, 6  # espeak_EVENT_TYPE
+    RATE, VOLUME = 1, 2  # espeak_PARAMETER
+    POS_CHARACTER = 1
+    CHARS_UTF8 = 1
+    ENDPAUSE = 0x1000
+
+    def __init__(self) -> None:
+        try:
+            library = ctypes.CDLL("libespeak-ng.so.1")  # the name pyttsx3 loads on Linux
+        except OSError:
+            library = ctypes.CDLL(ctypes.util.find_library("espeak-ng") or "libespeak-ng.so.1")
+        self.library = library
+        self._set_callback = library.espeak_SetSynthCallback
+        self._set_callback.argtypes, self._set_callback.restype = [_SynthCallback], None
+        self._synth = library.espeak_Synth
+        self._synth.argtypes = [ctypes.c_char_p, ctypes.c_size_t, ctypes.c_uint, ctypes.c_int, ctypes.c_uint,
+                                ctypes.c_uint, ctypes.POINTER(ctypes.c_uint), ctypes.c_void_p]
+        self._synth.restype = ctypes.c_int
+        self._set_voice = library.espeak_SetVoiceByName
+        self._set_voice.argtypes, self._set_voice.restype = [ctypes.c_char_p], ctypes.c_int
+        self._set_parameter = library.espeak_SetParameter
+        self._set_parameter.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
+        self._set_parameter.restype = ctypes.c_int
+        self._callback: Any = None  # the C function pointer must outlive every call of it
+
+    def set_callback(self, callback: Callable[[Any, int, Any], int]) -> None:
+        self._callback = _SynthCallback(callback)
+        self._set_callback(self._callback)
+
+    def set_voice(self, voice: str) -> None:
+        if self._set_voice(voice.encode("utf-8")) != 0:
+            raise TTSError(f"espeak-ng has no voice {voice!r}")
+
+    def set_parameter(self, parameter: int, value: int) -> None:
+        self._set_parameter(parameter, value, 0)
+
+    def synth(self, text: str) -> int:
+        data = text.encode("utf-8")
+        # The buffer size is a hint to espeak-ng; pyttsx3 passes ten bytes a byte, and so do we.
+        return int(self._synth(data, len(data) * 10, 0, self.POS_CHARACTER, 0, self.ENDPAUSE | self.CHARS_UTF8,
+                               None, None))
+
+    def voices(self) -> list[Voice]:
+        """Every voice espeak-ng lists, with all its languages; ids lower-case, as pyttsx3 gives them."""
+        prototype = ctypes.CFUNCTYPE(ctypes.POINTER(ctypes.POINTER(_EspeakVoice)), ctypes.c_void_p)
+        listed = prototype(("espeak_ListVoices", self.library))(None)
+        voices = []
+        i = 0
+        while listed[i]:
+            entry = listed[i].contents
+            languages = []
+            address = entry.languages
+            while address and ctypes.string_at(address, 1) != b"\0":
+                code = ctypes.string_at(address + 1)  # up to its NUL
+                languages.append(code.decode("utf-8", "replace"))
+                address += 2 + len(code)
+            identifier = (entry.identifier or b"").decode("utf-8", "replace").lower()
+            name = " ".join((entry.name or b"").decode("utf-8", "replace").split())  # "Cherokee " has a space
+            voices.append(Voice(identifier, name, tuple(languages)))
+            i += 1
+        return voices
 
 
 class Pyttsx3Engine:
-    """pyttsx3's espeak-ng driver, writing 16-bit mono WAV files.
+    """espeak-ng, started by pyttsx3, writing 16-bit mono WAV files.
 
-    pyttsx3's espeak driver sets the voice, rate and volume, and the samples are collected
-    through pyttsx3's own espeak-ng binding, synchronously. pyttsx3 2.99's ``save_to_file``
-    polls espeak-ng's asynchronous callbacks and, seen here, now and then writes an empty
-    file or loses the last buffer, which would break sync; and its ``setProperty`` only
-    queues a change for ``runAndWait``, so the driver is told directly.
+    pyttsx3's public ``Engine`` starts espeak-ng (in its retrieval mode, at 22,050 Hz) and
+    names its default voice; the voice, rate and volume are set and the samples collected
+    through espeak-ng's own public C API (``_EspeakNG``), synchronously, in this order: set,
+    then synthesise. pyttsx3's way to a file, ``save_to_file`` and ``runAndWait``, is not used:
+    in pyttsx3 2.99 ``runAndWait`` ends with a ``stop`` that cancels espeak-ng whenever its
+    last utterance has not quite ended, and with it the rate and volume changes queued behind
+    it, so a group is now and then spoken at the last group's rate (measured: a run of
+    seventeen groups, three of them otherwise); it also writes the file before it adds the
+    last buffer, and prints a line on stdout for each file.
     """
 
     def __init__(self) -> None:
         import pyttsx3
-        from pyttsx3.drivers import _espeak
 
-        self._espeak = _espeak
-        engine = pyttsx3.init("espeak")
-        driver = getattr(getattr(engine, "proxy", None), "_driver", None)
-        if driver is None:
-            raise TTSError("this pyttsx3 version has no espeak driver where Breather expects it")
-        self._driver: Any = driver
-        self._default_voice = self._driver.getProperty("voice")
-        self._voices = _espeak_voices(_espeak.dll)
+        self._engine = pyttsx3.init("espeak")  # held: its end would unset espeak-ng's callback
+        self._espeak = _EspeakNG()
+        self._default_voice = str(self._engine.getProperty("voice"))
+        self._voices = self._espeak.voices()
         self._chunks: list[bytes] = []
         self._done = threading.Event()
-        _espeak.SetSynthCallback(self._collect)
+        self._espeak.set_callback(self._collect)
 
     def _collect(self, wav: Any, count: int, events: Any) -> int:
         """espeak-ng's callback, on its own thread: keep the samples, note the end."""
         if count > 0:
             self._chunks.append(ctypes.string_at(wav, count * SAMPLE_BYTES))
         i = 0
-        while events[i].type != self._espeak.EVENT_LIST_TERMINATED:
-            if events[i].type == self._espeak.EVENT_MSG_TERMINATED:
+        while events[i].type != _EspeakNG.EVENT_LIST_TERMINATED:
+            if events[i].type == _EspeakNG.EVENT_MSG_TERMINATED:
                 self._done.set()
             i += 1
         return 0
@@ -177,13 +236,12 @@ class Pyttsx3Engine:
         return list(self._voices)
 
     def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None:
-        self._driver.setProperty("voice", voice or self._default_voice)
-        self._driver.setProperty("rate", int(round(rate)))
-        self._driver.setProperty("volume", volume)
+        self._espeak.set_voice(voice or self._default_voice)
+        self._espeak.set_parameter(_EspeakNG.RATE, int(round(rate)))
+        self._espeak.set_parameter(_EspeakNG.VOLUME, int(round(volume * 100, 2)))  # as pyttsx3 sets it
         self._chunks = []
         self._done.clear()
-        flags = self._espeak.ENDPAUSE | self._espeak.CHARS_UTF8
-        if self._espeak.Synth(text.encode("utf-8"), flags=flags) != 0:
+        if self._espeak.synth(text) != 0:
             raise TTSError("espeak-ng refused the text")
         # The end-of-message event comes with the last buffer. (espeak_Synchronize would do
         # too, but it polls every 20 ms, which is most of a render's time.)
