@@ -14,7 +14,7 @@ import socket
 import sys
 import time
 
-from breather.mirror import Received, read_datagram
+from breather.clients.mirror import Received, read_datagram
 
 
 def main() -> None:

@@ -10,8 +10,8 @@ Run: .venv/bin/python tests/bench_parse.py
 import time
 from pathlib import Path
 
-from breather import syllables
-from breather.groups import breath_groups
+from breather.sidecar import syllables
+from breather.sidecar.groups import breath_groups
 
 CHINESE = "我们今天去公园散步，然后回家吃饭。天气很好，风也不大。"
 

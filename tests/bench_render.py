@@ -51,7 +51,7 @@ def cores() -> int:
 def espeak_seconds(source: Path) -> float:
     """espeak-ng's synthesis time for every breath group of the text (as `breather parse` places
     them with the default budget), one after another, through Breather's own engine."""
-    from breather.tts import Pyttsx3Engine
+    from breather.sidecar.tts import Pyttsx3Engine
 
     groups = json.loads(subprocess.run([BREATHER, "parse", "--json", str(source)], capture_output=True, text=True,
                                        check=True).stdout)

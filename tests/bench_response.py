@@ -20,7 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from breather.takes import free_port, sclang_command, sclang_env
+from breather.offline.takes import free_port, sclang_command, sclang_env
 
 ROOT = Path(__file__).parent.parent
 

@@ -22,8 +22,8 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from breather import measure, tts
 from breather.protocol import DEFAULT_RATE
+from breather.sidecar import measure, tts
 
 ROOT = Path(__file__).parent.parent
 

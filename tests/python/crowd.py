@@ -25,8 +25,8 @@ from pathlib import Path
 from processes import cpu_seconds
 from sclang import ROOT, start_sclang
 
-from breather.mirror import timed_messages
-from breather.takes import free_port
+from breather.clients.mirror import timed_messages
+from breather.offline.takes import free_port
 
 RATE = 60  # frames a second, the mirror's default
 RECEIVE_BUFFER = 32 * 1024 * 1024  # 128 characters' frames for a second or more, should this thread stall

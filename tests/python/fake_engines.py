@@ -9,7 +9,7 @@ import time
 import numpy as np
 import soundfile
 
-from breather.tts import SAMPLE_RATE, Voice
+from breather.sidecar.tts import SAMPLE_RATE, Voice
 
 
 class ScriptedEngine:

@@ -14,8 +14,8 @@ from pathlib import Path
 
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from breather.mirror import timed_messages
-from breather.takes import free_port, sclang_command, sclang_env
+from breather.clients.mirror import timed_messages
+from breather.offline.takes import free_port, sclang_command, sclang_env
 
 ROOT = Path(__file__).parents[2]
 

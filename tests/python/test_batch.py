@@ -5,7 +5,7 @@ import json
 import pytest
 from commands import breather
 
-from breather import batch, takes
+from breather.offline import batch, takes
 
 
 def write_csv(path, rows):

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from test_keys import HEADER, frame_line
 
-from breather import keys
+from breather.clients import keys
 
 EXAMPLE = Path(__file__).parents[2] / "examples" / "blender_import_breath.py"
 

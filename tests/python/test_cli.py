@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from commands import BREATHER
 
-from breather.groups import breath_groups
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR
+from breather.sidecar.groups import breath_groups
 
 PASSAGE = Path(__file__).parents[2] / "examples" / "passage.txt"
 

@@ -20,7 +20,7 @@ import pytest
 import soundfile
 from commands import breather
 
-from breather import dialogue
+from breather.offline import dialogue
 
 ROOT = Path(__file__).parents[2]
 BLOCK = 64 / 48000  # BreatherRender's control block: every event is moved to one

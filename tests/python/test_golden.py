@@ -16,8 +16,8 @@ from typing import Any
 import pytest
 
 from breather import cli
-from breather.groups import breath_groups, parse_markers
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE
+from breather.sidecar.groups import breath_groups, parse_markers
 
 GOLDEN = Path(__file__).parent / "golden"
 ROOT = Path(__file__).parents[2]

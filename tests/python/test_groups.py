@@ -11,10 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from breather import groups as parser
-from breather.groups import DEFAULT_MARKERS, BreathGroup, TextIndex, parse_markers, spoken_text
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE
-from breather.syllables import SYLLABIC_CHARS
+from breather.sidecar import groups as parser
+from breather.sidecar.groups import DEFAULT_MARKERS, BreathGroup, TextIndex, parse_markers, spoken_text
+from breather.sidecar.syllables import SYLLABIC_CHARS
 
 CJK_SYLLABLE = re.compile(f"[{SYLLABIC_CHARS}]")
 

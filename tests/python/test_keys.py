@@ -1,4 +1,4 @@
-"""Keyframes (breather.keys, `breather keys`): the resampler's arithmetic, both inputs, bad files."""
+"""Keyframes (breather.clients.keys, `breather keys`): the resampler's arithmetic, both inputs, bad files."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import math
 import pytest
 from commands import breather
 
-from breather import keys
-from breather.takefiles import Frame, frames_csv
+from breather.clients import keys
+from breather.offline.takefiles import Frame, frames_csv
 
 
 def frame_line(name, counter, tag, lung, state="idle", time_=None, arrived=None, **values):

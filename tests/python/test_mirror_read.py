@@ -1,4 +1,4 @@
-"""Reading a mirror (breather.mirror): real OSC datagrams, plain and in bundles, good and bad."""
+"""Reading a mirror (breather.clients.mirror): real OSC datagrams, plain and in bundles, good and bad."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from viewing import bundle, frame, group, message, state
 
-from breather.mirror import Complaints, Handshakes, Problem, read_datagram
+from breather.clients.mirror import Complaints, Handshakes, Problem, read_datagram
 from breather.protocol import MIRROR_EVENTS, MIRROR_FRAME, State, mirror_address
 
 

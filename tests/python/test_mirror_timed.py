@@ -1,4 +1,4 @@
-"""breather.mirror.timed_messages: every message of a datagram with its time tag, whatever its
+"""breather.clients.mirror.timed_messages: every message of a datagram with its time tag, whatever its
 address (the receivers of the values, VMC and VRChat formats read them so)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import pytest
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from breather.mirror import timed_messages
+from breather.clients.mirror import timed_messages
 
 
 def message(address, *args):

@@ -16,7 +16,7 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 from test_oscquery_e2e import free_tcp_and_udp_port
 from websockets.sync.client import connect
 
-from breather.mirror import timed_messages
+from breather.clients.mirror import timed_messages
 from breather.protocol import MIRROR_VALUES, mirror_address
 
 

@@ -21,10 +21,10 @@ from sclang import ROOT, read_lines, start_sclang
 from websockets.sync.client import connect
 from zeroconf import IPVersion, ServiceBrowser, ServiceListener, Zeroconf
 
-from breather.mirror import timed_messages
-from breather.oscquery import SERVICE_TYPE
+from breather.clients.mirror import timed_messages
+from breather.clients.oscquery import SERVICE_TYPE
+from breather.offline.takes import free_port
 from breather.protocol import MIRROR_FORMAT_EVENTS, MIRROR_VALUES, State, mirror_address
-from breather.takes import free_port
 
 TEXT = "The lighthouse keeper woke before dawn. He climbed the narrow stairs and wiped the lenses."
 NAME = "e2e"

@@ -1,5 +1,5 @@
-"""The OSCQuery tree of a mirror client (breather.oscquery_tree) and the server's answers
-(breather.oscquery.OSCQueryServer), on descriptions made here, with no sockets."""
+"""The OSCQuery tree of a mirror client (breather.clients.oscquery_tree) and the server's answers
+(breather.clients.oscquery.OSCQueryServer), on descriptions made here, with no sockets."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 from pythonosc.osc_bundle_builder import OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
-from breather.oscquery import ATTRIBUTES, OSCQueryServer
-from breather.oscquery_tree import Description, DescriptionError, build_tree, find, methods
+from breather.clients.oscquery import ATTRIBUTES, OSCQueryServer
+from breather.clients.oscquery_tree import Description, DescriptionError, build_tree, find, methods
 from breather.protocol import (
     MIRROR_FORMAT_EVENTS,
     MIRROR_FRAME,

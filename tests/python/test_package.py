@@ -41,11 +41,11 @@ def test_type_information_is_shipped():
 def test_the_viewers_page_is_shipped():
     from fnmatch import fnmatch
 
-    from breather import viewer
+    from breather.clients import viewer
 
-    shipped = tomllib.loads(PYPROJECT.read_text())["tool"]["setuptools"]["package-data"]["breather"]
+    shipped = tomllib.loads(PYPROJECT.read_text())["tool"]["setuptools"]["package-data"]["breather.clients"]
     for file, _ in viewer.ASSETS.values():
-        assert (Path(breather.__file__).parent / "web" / file).is_file()
+        assert (Path(viewer.__file__).parent / "web" / file).is_file()
         assert any(fnmatch(f"web/{file}", pattern) for pattern in shipped), f"web/{file} is not package data"
     assert set(viewer.load_assets()) == {file for file, _ in viewer.ASSETS.values()}
 
@@ -53,11 +53,11 @@ def test_the_viewers_page_is_shipped():
 def test_the_offline_start_up_is_shipped():
     from fnmatch import fnmatch
 
-    from breather import takes
+    from breather.offline import takes
 
-    shipped = tomllib.loads(PYPROJECT.read_text())["tool"]["setuptools"]["package-data"]["breather"]
+    shipped = tomllib.loads(PYPROJECT.read_text())["tool"]["setuptools"]["package-data"]["breather.offline"]
     files = sorted(takes.OFFLINE_START_UP.rglob("*.sc"))
     assert files, f"{takes.OFFLINE_START_UP} holds no class file"
     for file in files:
-        name = file.relative_to(Path(breather.__file__).parent).as_posix()
+        name = file.relative_to(Path(takes.__file__).parent).as_posix()
         assert any(fnmatch(name, pattern) for pattern in shipped), f"{name} is not package data"

@@ -2,7 +2,7 @@
 
 import io
 
-from breather.progress import Progress
+from breather.offline.progress import Progress
 
 
 def test_the_bar_draws_on_its_stream_and_clears_its_line():

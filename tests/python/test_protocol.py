@@ -10,7 +10,7 @@ import pytest
 from oscclient import message
 from pythonosc.osc_message import OscMessage
 
-from breather import protocol, service, texts
+from breather import protocol
 from breather.protocol import (
     ErrorCode,
     ErrorReply,
@@ -22,6 +22,7 @@ from breather.protocol import (
     TextLoad,
     parse_request,
 )
+from breather.sidecar import service, texts
 
 PROTOCOL_MD = Path(__file__).parents[2] / "python" / "PROTOCOL.md"
 

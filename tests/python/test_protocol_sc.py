@@ -15,7 +15,8 @@ import pytest
 from sclang import ROOT, run_script
 from test_natural_render import PARAMS_HELP, help_presets
 
-from breather import groups, protocol
+from breather import protocol
+from breather.sidecar import groups
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from sclang import ROOT
 
-from breather.takes import sclang_env
+from breather.offline.takes import sclang_env
 
 QUARK = ROOT / "sc" / "Breather"
 

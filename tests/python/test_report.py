@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import soundfile
 
-from breather import plot, protocol, report, stats, takefiles
-from breather.takefiles import FRAME_COLUMNS, Frame, ReportError
+from breather import protocol
+from breather.offline import plot, report, stats, takefiles
+from breather.offline.takefiles import FRAME_COLUMNS, Frame, ReportError
 
 TEXT = "Hello there. Bye."
 TIMELINE = ("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n"

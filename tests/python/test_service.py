@@ -20,7 +20,6 @@ from pythonosc.osc_bundle_builder import OscBundleBuilder
 from pythonosc.osc_message import OscMessage
 
 from breather import __version__
-from breather.groups import breath_groups
 from breather.protocol import (
     MAX_TEXT_BYTES,
     ErrorReply,
@@ -32,7 +31,8 @@ from breather.protocol import (
     TextLoad,
     TextOk,
 )
-from breather.service import MAX_PENDING_GROUPS
+from breather.sidecar.groups import breath_groups
+from breather.sidecar.service import MAX_PENDING_GROUPS
 
 PROSE = (Path(__file__).parent / "data" / "prose.txt").read_text()
 UNICODE_LINE = "Le café était naïve_ et très calme 😀. Übermäßig schön, sagte Zoë. "

@@ -16,12 +16,12 @@ import soundfile
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from breather.cache import RenderCache, default_cache_dir, render_key
-from breather.measure import measure
 from breather.protocol import ErrorCode, RequestError
-from breather.speech import SpeechRenderer
-from breather.texts import CHECKPOINT_CHARS, HeldText, Inbox, TextStore
-from breather.tts import TTSError, TTSPool, VoiceSettings, estimate_duration
+from breather.sidecar.cache import RenderCache, default_cache_dir, render_key
+from breather.sidecar.measure import measure
+from breather.sidecar.speech import SpeechRenderer
+from breather.sidecar.texts import CHECKPOINT_CHARS, HeldText, Inbox, TextStore
+from breather.sidecar.tts import TTSError, TTSPool, VoiceSettings, estimate_duration
 
 
 def write_wav(path, silence_before: int, voiced: int, silence_after: int, rate: int = 22050):
@@ -234,7 +234,7 @@ def test_the_sidecar_log_is_rotated_private_and_keeps_taking_stderr(tmp_path):
     """In a process of its own: the log takes over that process's stderr."""
     script = f"""
 import logging, sys
-import breather.service as service
+import breather.sidecar.service as service
 service.LOG_BYTES = 2000
 service.start_log(__import__("pathlib").Path({str(tmp_path / "logs" / "s.log")!r}), private_folder=True)
 for i in range(100):
@@ -337,7 +337,7 @@ def test_the_engine_writes_the_bytes_soundfile_would(tmp_path):
     """16-bit mono WAV at SAMPLE_RATE, byte for byte as soundfile writes the same samples (it
     did until the worker wrote them with the standard library's wave): cached files and the
     renders made from them stay the same."""
-    from breather.tts import SAMPLE_RATE, Pyttsx3Engine
+    from breather.sidecar.tts import SAMPLE_RATE, Pyttsx3Engine
 
     path, again = tmp_path / "hello.wav", tmp_path / "again.wav"
     Pyttsx3Engine().render("Hello there, this is a test.", str(path), 175, 1.0, "")

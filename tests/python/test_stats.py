@@ -1,4 +1,4 @@
-"""The statistics of a take (breather.stats), each figure on breaths and sound made by hand.
+"""The statistics of a take (breather.offline.stats), each figure on breaths and sound made by hand.
 
 Three groups, times chosen so that every figure can be worked out on paper:
 
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from breather import stats
+from breather.offline import stats
 
 RATE = 100  # samples a second: enough for constant windows, small enough to build by hand
 SPEECH_LEVEL = 0.1

@@ -16,7 +16,7 @@ import pytest
 import soundfile
 from commands import breather
 
-from breather import stats
+from breather.offline import stats
 
 TEXT = ("The rain had stopped by the time we reached the station, and the platform was empty. "
         "Nobody came.\n\nWe waited_ and waited, watching the signals change from red to green and back again, "

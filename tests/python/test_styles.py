@@ -20,9 +20,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from oscclient import OscClient, expect, group_reply
 
-from breather import groups
-from breather.groups import CEILING_FACTOR, SPONTANEOUS_BUDGET_FACTOR, BreathGroup, TextIndex, breath_groups
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_STYLE, STYLES, ErrorReply, TextOk
+from breather.sidecar import groups
+from breather.sidecar.groups import CEILING_FACTOR, SPONTANEOUS_BUDGET_FACTOR, BreathGroup, TextIndex, breath_groups
 
 ROOT = Path(__file__).parents[2]
 PROSE = (ROOT / "tests" / "python" / "data" / "prose.txt").read_text(encoding="utf-8")

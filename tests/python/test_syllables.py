@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from breather import cmu, normalize, syllables
+from breather.sidecar import cmu, normalize, syllables
 
 PROSE = Path(__file__).parent / "data" / "prose.txt"
 
@@ -96,8 +96,8 @@ def test_numbers_are_read_as_spoken():
 
 def test_normalize_uses_the_dictionary_without_importing_syllables():
     """normalize and syllables share the CMU lookup in cmu.py; neither imports the other."""
-    code = ("import sys; from breather import normalize; normalize.spoken_words('HTML'); "
-            "print('breather.syllables' in sys.modules)")
+    code = ("import sys; from breather.sidecar import normalize; normalize.spoken_words('HTML'); "
+            "print('breather.sidecar.syllables' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"

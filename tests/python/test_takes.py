@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from commands import BREATHER
 
-from breather import takes
+from breather.offline import takes
 
 ROOT = Path(__file__).parents[2]
 PACKAGE = ROOT / "python" / "src" / "breather"
@@ -45,7 +45,7 @@ def locate_from_an_installed_copy(tmp_path: Path, **env: str) -> subprocess.Comp
     site = tmp_path / "site"
     if not site.exists():
         shutil.copytree(PACKAGE, site / "breather", ignore=shutil.ignore_patterns("__pycache__"))
-    code = ("from breather import takes\n"
+    code = ("from breather.offline import takes\n"
             f"assert takes.__file__.startswith({str(site)!r}), takes.__file__\n"
             "try:\n    print(takes.find_sc_dir())\nexcept takes.TakeError as e:\n    print('error:', e)\n")
     full_env = {key: value for key, value in os.environ.items() if key != "BREATHER_SC_DIR"}
@@ -82,7 +82,7 @@ def test_an_installed_package_finds_a_quark_linked_in_sclang_conf(tmp_path):
 def test_the_sidecar_and_the_command_line_import_neither_matplotlib_nor_numpy():
     """Not at start: a render's own process and its sidecar hold none of these while sclang
     compiles its class library (the render's peak of memory)."""
-    code = ("import sys, breather.service, breather.cli\n"
+    code = ("import sys, breather.sidecar.service, breather.cli\n"
             "print([m for m in ('matplotlib', 'numpy', 'soundfile', 'num2words', 'pyphen') if m in sys.modules])")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr

@@ -168,7 +168,7 @@ def test_it_serves_its_own_page_and_nothing_else(viewer):
     assert "default-src 'self'" in headers["Content-Security-Policy"]
     for path in ("/viewer.js", "/viewer.css", "/index.html?x=1"):
         assert get(viewer, path)[0] == 200, path
-    for path in ("/etc/passwd", "/../cli.py", "/web/viewer.js", "/viewer.py", "/%2e%2e/cli.py", "//etc/passwd"):
+    for path in ("/etc/passwd", "/../viewer.py", "/web/viewer.js", "/viewer.py", "/%2e%2e/viewer.py", "//etc/passwd"):
         assert get(viewer, path)[0] == 404, path
     assert get(viewer, "/", host="attacker.example")[0] == 403, "a rebound DNS name gets nothing"
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from commands import BREATHER
 
-from breather.tts import TTSRequestError, Voice, resolve_voice
+from breather.sidecar.tts import TTSRequestError, Voice, resolve_voice
 
 HERE = Path(__file__).parent
 VOICES = [Voice("gmw/en", "English (Great Britain)", ("en-gb", "en")),

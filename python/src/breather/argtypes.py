@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-from breather import groups, syllables
 from breather.protocol import MAX_SEED, check_style
+from breather.sidecar import groups, syllables
 
 
 def checked(convert: Callable[[str], float], accept: Callable[[float], bool], what: str) -> Callable[[str], float]:

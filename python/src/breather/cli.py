@@ -25,9 +25,10 @@ from typing import NoReturn
 
 # The modules that load numpy (dialogue, report, stats) are imported where they are used: a
 # render's own process and its sidecar hold none of it while sclang compiles its class library.
-from breather import __version__, argtypes, batch, cache, groups, progress, service, speech, syllables, takes, tts
-from breather import keys as keyframes
-from breather.plotting import PLOT_MISSING, can_plot
+from breather import __version__, argtypes
+from breather.clients import keys as keyframes
+from breather.offline import batch, progress, takes
+from breather.offline.plotting import PLOT_MISSING, can_plot
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
     DEFAULT_RATE,
@@ -37,6 +38,7 @@ from breather.protocol import (
     STYLES,
     URGENCY_FACTOR,
 )
+from breather.sidecar import cache, groups, service, speech, syllables, tts
 
 # The exit status of a command stopped by Ctrl-C, as shells give it: 128 + SIGINT.
 INTERRUPTED = 128 + signal.SIGINT
@@ -386,7 +388,7 @@ def _run_dialogue(args: argparse.Namespace) -> str:
     """``render --dialogue``: every script is read and checked, then each rendered in a session of its own."""
     if args.stems:
         raise UsageError("--dialogue writes a stem per character; --stems is for takes of one text")
-    from breather import dialogue
+    from breather.offline import dialogue
 
     defaults = dialogue.Character("", args.preset, args.style, args.seed, settings=list(args.set))
     scripts = {}
@@ -474,7 +476,7 @@ def _run_demo(args: argparse.Namespace) -> str:
 
 
 def _run_view(args: argparse.Namespace) -> str:
-    from breather import viewer  # websockets is imported only here
+    from breather.clients import viewer  # websockets is imported only here
 
     def started(running: viewer.Viewer) -> None:
         port = running.osc_port
@@ -490,7 +492,7 @@ def _run_view(args: argparse.Namespace) -> str:
 
 
 def _run_record(args: argparse.Namespace) -> str:
-    from breather import mirror, record
+    from breather.clients import mirror, record
 
     try:
         sock = mirror.listen_socket(args.osc_host, args.osc_port)
@@ -515,8 +517,8 @@ def _run_record(args: argparse.Namespace) -> str:
 
 
 def _run_oscquery(args: argparse.Namespace) -> str:
-    from breather import oscquery  # zeroconf and websockets are imported only here
-    from breather.oscquery_tree import Description, DescriptionError
+    from breather.clients import oscquery  # zeroconf and websockets are imported only here
+    from breather.clients.oscquery_tree import Description, DescriptionError
 
     service.close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
     try:
@@ -558,7 +560,7 @@ def _run_keys(args: argparse.Namespace) -> str:
 
 def _files_and_stats(files: list[Path]) -> str:
     """The paths of a command's takes, one a line, then each take's statistics as plain lines."""
-    from breather import stats
+    from breather.offline import stats
 
     lines = [f"{path}\n" for path in files]
     suffix = "-stats.json"

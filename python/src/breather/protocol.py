@@ -327,7 +327,7 @@ DEFAULT_RATE = 175  # words per minute: espeak-ng's default, prosodyRate 1
 # sends to each client in the default format. `name` is the character's name. Frames and
 # events may come as plain messages or inside bundles; a bundle's time tag is the moment the
 # server acts (events) or the values are heard (frames), and a plain message means "now".
-# The tools that read a mirror (``breather.mirror``: view, record, keys) take these tables.
+# The tools that read a mirror (``breather.clients.mirror``: view, record, keys) take these tables.
 MIRROR_PREFIX = "/breather"
 MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state")
 # The columns of a take's NAME-frames.csv (``takefiles`` writes it, ``keys`` reads it): a frame's

@@ -9,7 +9,7 @@ server holds two chunks whatever the length of the take, and the length need not
 when the render begins: a streamed Score (BreatherNRTStream) asks for the chunks' messages as
 its time goes on (`bundlesBefore`), and for the last chunk's at the end (`finalBundles`).
 Each file is one float channel: the values of frame after frame, interleaved (`values`,
-BreatherMirror.valueNames, a frame), which `breather.report.FramesFile` reads back.
+BreatherMirror.valueNames, a frame), which `breather.offline.takefiles.FramesFile` reads back.
 */
 BreatherFrameFiles {
 	// A minute of frames a chunk: about 100 kB a buffer at 60 frames a second.

@@ -2,7 +2,7 @@
 BreatherOSCQuery: one character's address space over OSCQuery, served on sclang's behalf.
 
 SuperCollider serves no HTTP and speaks no mDNS, so `Breather:publish` starts a Python
-process for it (`breather oscquery`, python/src/breather/oscquery.py) and feeds it: this
+process for it (`breather oscquery`, python/src/breather/clients/oscquery.py) and feeds it: this
 writes a description of one mirror client (the character's name, the format, its complete
 mapping tables, the range and unit of each value from BreatherMapping.valueSpecs, the frame
 rate and sclang's own port) to a JSON file, starts the process on it, and adds it as a

@@ -50,8 +50,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from breather import __version__, takes
-from breather.progress import Progress
+from breather import __version__
+from breather.offline import takes
+from breather.offline.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 
 # The keys of each row of index.jsonl, in this order.

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from breather import cmu
+from breather.sidecar import cmu
 
 
 def num2words(number: int | float, **options: Any) -> str:

@@ -10,8 +10,17 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from breather import plot
-from breather.takefiles import FramesFile, Sound, Take, breaths, frame_rate, read_frames_tsv, read_timeline, write_files
+from breather.offline import plot
+from breather.offline.takefiles import (
+    FramesFile,
+    Sound,
+    Take,
+    breaths,
+    frame_rate,
+    read_frames_tsv,
+    read_timeline,
+    write_files,
+)
 
 
 def write_take(out: Path, take: Take, sound: Path | None = None, plot_it: bool = True) -> list[Path]:

@@ -3,7 +3,7 @@
 One asyncio process listens for a mirror on a UDP port (``b.addClient(NetAddr("127.0.0.1",
 P))`` in sclang) and serves, on an HTTP port, one page (``web/index.html``, ``viewer.js``,
 ``viewer.css``, shipped in the package) and a WebSocket at ``/ws``. Every mirror message it
-reads (``breather.mirror``) goes to every page at once as one JSON text, the record of
+reads (``breather.clients.mirror``) goes to every page at once as one JSON text, the record of
 ``Received.as_dict``: ``{"kind": "frame", "name": "ada", "tag": 1767000000.25, "arrived":
 ..., "counter": ..., "lung": ..., "state": "expiration"}``, ``{"kind": "group", ...,
 "spoken": ...}``... ``tag`` is the OSC time tag in Unix seconds, null for a plain message.
@@ -46,12 +46,12 @@ from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
 from breather import __version__
-from breather.loopback_http import TEXT, host_allowed, response, run_until_signalled
-from breather.mirror import Complaints, Handshakes, Problem, Received, listen_socket, read_datagram
+from breather.clients.loopback_http import TEXT, host_allowed, response, run_until_signalled
+from breather.clients.mirror import Complaints, Handshakes, Problem, Received, listen_socket, read_datagram
 
 log = logging.getLogger("breather.view")
 
-# path -> (file in breather/web, content type)
+# path -> (file in breather/clients/web, content type)
 ASSETS: dict[str, tuple[str, str]] = {
     "/": ("index.html", "text/html; charset=utf-8"),
     "/index.html": ("index.html", "text/html; charset=utf-8"),
@@ -68,7 +68,7 @@ HEADERS = {
 
 
 def load_assets() -> dict[str, bytes]:
-    folder = resources.files("breather") / "web"
+    folder = resources.files("breather.clients") / "web"
     return {name: (folder / name).read_bytes() for name in {file for file, _ in ASSETS.values()}}
 
 

@@ -34,7 +34,7 @@ from typing import Any
 
 from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
 
-DEFAULT_ENGINE = "breather.tts:Pyttsx3Engine"
+DEFAULT_ENGINE = "breather.sidecar.tts:Pyttsx3Engine"
 # espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV the engine writes has this rate.
 SAMPLE_RATE = 22050
 # Its samples are 16-bit (mono): two bytes each.

@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from breather.mirror import NAME
+from breather.clients.mirror import NAME
 from breather.protocol import (
     MIRROR_EVENTS,
     MIRROR_FORMAT_EVENTS,

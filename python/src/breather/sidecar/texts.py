@@ -31,8 +31,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from breather.groups import BreathGroup, TextIndex
 from breather.protocol import DEFAULT_STYLE, MAX_TEXT_BYTES, ErrorCode, RequestError
+from breather.sidecar.groups import BreathGroup, TextIndex
 
 MAX_TEXT_ID = 128
 # One byte offset kept per this many characters: 8 bytes of table per 1024 characters, and

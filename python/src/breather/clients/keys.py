@@ -1,8 +1,8 @@
 """``breather keys``: keyframes for animation tools, resampled onto a frame grid.
 
-The input is a take recorded by ``breather record`` (JSON lines, ``breather.record``) or
+The input is a take recorded by ``breather record`` (JSON lines, ``breather.clients.record``) or
 the frames of a render or demo, ``NAME-frames.csv`` (``time,state,lung,...,frame``,
-``breather.report``; the character is NAME). Each character's frames become samples of its
+``breather.offline.takefiles``; the character is NAME). Each character's frames become samples of its
 six values on a timeline, and each value is interpolated linearly onto the grid of `fps`
 frames a second; the state is held (the state of the last frame at or before the key).
 

@@ -45,10 +45,11 @@ from typing import Any
 import numpy as np
 import soundfile
 
-from breather import batch, report, takefiles, takes, tts
-from breather.plotting import PLOT_MISSING, can_plot
-from breather.progress import Progress
+from breather.offline import batch, report, takefiles, takes
+from breather.offline.plotting import PLOT_MISSING, can_plot
+from breather.offline.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE
+from breather.sidecar import tts
 
 # A character's name: it names the character's files, so it is kept to safe characters.
 NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,39}")

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import platformdirs
 
-from breather.plotting import PLOT_MISSING, can_plot
-from breather.progress import Progress
+from breather.offline.plotting import PLOT_MISSING, can_plot
+from breather.offline.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 
 # How many groups an offline render's sidecar renders ahead of the one asked for (service.py):
@@ -71,7 +71,7 @@ class TakeError(Exception):
 def sc_dir_candidates(environ: Mapping[str, str] | None = None) -> list[Path]:
     """Where the class library may be, in the order ``find_sc_dir`` tries (not $BREATHER_SC_DIR)."""
     environ = os.environ if environ is None else environ
-    checkout = Path(__file__).resolve().parents[3] / "sc" / "Breather"  # python/src/breather/takes.py in a checkout
+    checkout = Path(__file__).resolve().parents[4] / "sc" / "Breather"  # python/src/breather/offline/takes.py
     # SuperCollider's user folder: ~/.local/share/SuperCollider on Linux, Application Support on
     # macOS, AppData\Local on Windows; sclang_conf.yaml is in it or in the config folder.
     data = Path(platformdirs.user_data_dir("SuperCollider", appauthor=False))
@@ -286,7 +286,7 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
                "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
         run_with_sidecar("render.scd", env, work, port, limit=600 + sum(len(t) for _, t in texts) / 20,
                          sizes=[len(t.encode("utf-8")) for _, t in texts], plot=plot, progress=progress)
-        from breather import takefiles  # only now (see _finish)
+        from breather.offline import takefiles  # only now (see _finish)
 
         try:
             finished = []
@@ -323,7 +323,7 @@ def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, li
 def _load_report(plot: bool) -> None:
     """Import what writing a take needs: numpy and soundfile (0.2 s), and with `plot` the plotting
     library (about as long as the plot)."""
-    from breather import plot as take_plot  # with it takefiles: numpy and soundfile
+    from breather.offline import plot as take_plot  # with it takefiles: numpy and soundfile
 
     if plot:
         take_plot.load_plotting()
@@ -333,7 +333,7 @@ def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) ->
     """The four files (and the stems) of the take BreatherRender wrote into `work`, beside it."""
     # report (numpy, soundfile) is imported where it is used, once sclang has gone: the
     # render's own process holds none of it while sclang compiles its class library.
-    from breather import report
+    from breather.offline import report
 
     take = report.take_from_render(name, text, work, stems)
     files = report.write_take(work, take, sound=None if stems else work / "take.wav", plot_it=plot)
@@ -412,7 +412,7 @@ def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED) -> 
                "BREATHER_SIDECAR_PORT": str(free_port()), "BREATHER_SEED": str(seed)}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
         output = run_sclang("demo.scd", env, work, limit=120 + len(text) * 0.3)
-        from breather import report, takefiles  # see _finish
+        from breather.offline import report, takefiles  # see _finish
 
         try:
             take = report.take_from_demo(name, text, work)

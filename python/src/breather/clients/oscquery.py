@@ -45,9 +45,9 @@ from websockets.http11 import Request, Response
 from zeroconf import InterfaceChoice, IPVersion, ServiceInfo
 from zeroconf.asyncio import AsyncZeroconf
 
-from breather.loopback_http import host_allowed, is_loopback, response, run_until_signalled
-from breather.mirror import Complaints, Problem, listen_socket, timed_messages
-from breather.oscquery_tree import Description, Node, build_tree, find
+from breather.clients.loopback_http import host_allowed, is_loopback, response, run_until_signalled
+from breather.clients.mirror import Complaints, Problem, listen_socket, timed_messages
+from breather.clients.oscquery_tree import Description, Node, build_tree, find
 
 log = logging.getLogger("breather.oscquery")
 

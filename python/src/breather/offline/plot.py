@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from breather.plotting import PLOT_MISSING
-from breather.takefiles import BLOCK_FRAMES, Frame, FramesFile, ReportError, Sound, Take
+from breather.offline.plotting import PLOT_MISSING
+from breather.offline.takefiles import BLOCK_FRAMES, Frame, FramesFile, ReportError, Sound, Take
 
 # The columns of minimum and maximum a plot's waveform (and, past twice as many frames, its
 # control signals) is drawn from: as a plot of every sample looks, at a bounded cost.

@@ -5,7 +5,7 @@ leaves behind: ``NAME.wav`` (speech and breath sounds), ``NAME-frames.csv`` (eve
 ``time,state,lung,thorax,abdomen,neck,nostril,mouth,frame``), ``NAME-breaths.json`` (each
 breath group with its text, character offsets, inspiration and speech times in seconds from
 the start of the recording, and the lung volume it was breathed in to) and
-``NAME-stats.json``, the figures of ``breather.stats`` (at punctuation, breath cycle, time
+``NAME-stats.json``, the figures of ``breather.offline.stats`` (at punctuation, breath cycle, time
 breathing in, inspiration against speech, breath level against speech). Its plot, NAME.png,
 is ``plot``'s; ``report`` makes all of them.
 
@@ -41,7 +41,7 @@ from typing import Any, NamedTuple, overload
 import numpy as np
 import soundfile
 
-from breather import stats
+from breather.offline import stats
 from breather.protocol import MIRROR_VALUES, state_label
 
 # The columns of demo.scd's frames.tsv, as it writes them.

@@ -13,7 +13,7 @@ order they arrived::
 
 ``tag`` is the message's time tag in seconds since the Unix epoch (null for a plain message:
 "now"), ``arrived`` when it came, on this machine's clock; the other fields are the mirror's
-(``breather.mirror``), a frame's state as its label. A ``character`` line is the handshake
+(``breather.clients.mirror``), a frame's state as its label. A ``character`` line is the handshake
 reply the recorder asks for when a character's first frame comes. Messages it cannot read
 are left out, with a log line on stderr. It ends on SIGINT or SIGTERM, or after
 ``--seconds``, flushing what it has; each line is flushed within FLUSH_EVERY seconds.
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from types import FrameType
 from typing import IO, Any
 
-from breather.mirror import CHARACTER, Complaints, Handshakes, listen_socket, read_datagram
+from breather.clients.mirror import CHARACTER, Complaints, Handshakes, listen_socket, read_datagram
 
 FORMAT = "breather-take"
 VERSION = 1

@@ -22,7 +22,7 @@ import re
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
-from breather import cmu, normalize
+from breather.sidecar import cmu, normalize
 
 if TYPE_CHECKING:
     import pyphen  # imported where it is used: see _hyphenator

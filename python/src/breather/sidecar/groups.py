@@ -123,9 +123,9 @@ from array import array
 from dataclasses import asdict, dataclass
 from itertools import accumulate
 
-from breather import normalize, syllables
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, DEFAULT_STYLE, STYLES, URGENCY_FACTOR
-from breather.syllables import SYLLABIC_CHARS
+from breather.sidecar import normalize, syllables
+from breather.sidecar.syllables import SYLLABIC_CHARS
 
 DEFAULT_MARKERS: tuple[str, ...] = (".", "_")
 ALLOWED_MARKERS = frozenset(".,;:?!_\n-–—…")

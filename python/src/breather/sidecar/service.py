@@ -56,7 +56,6 @@ import psutil
 from pythonosc.osc_packet import OscPacket
 
 from breather import __version__
-from breather.groups import check_budget, parse_markers
 from breather.protocol import (
     MAX_TEXT_BYTES,
     REQUESTS,
@@ -76,10 +75,11 @@ from breather.protocol import (
     check_style,
     parse_request,
 )
-from breather.speech import SpeechRenderer
-from breather.syllables import check_language, count_word
-from breather.texts import MAX_HELD_BYTES, HeldText, Inbox, TextStore, check_text_id
-from breather.tts import VoiceSettings
+from breather.sidecar.groups import check_budget, parse_markers
+from breather.sidecar.speech import SpeechRenderer
+from breather.sidecar.syllables import check_language, count_word
+from breather.sidecar.texts import MAX_HELD_BYTES, HeldText, Inbox, TextStore, check_text_id
+from breather.sidecar.tts import VoiceSettings
 
 log = logging.getLogger("breather.service")
 

@@ -20,10 +20,10 @@ import os
 from dataclasses import dataclass
 
 from breather import __version__
-from breather.cache import RenderCache, render_key
-from breather.measure import Measurement, measure
 from breather.protocol import Status
-from breather.tts import TTSError, TTSPool, VoiceSettings, engine_version, estimate_duration
+from breather.sidecar.cache import RenderCache, render_key
+from breather.sidecar.measure import Measurement, measure
+from breather.sidecar.tts import TTSError, TTSPool, VoiceSettings, engine_version, estimate_duration
 
 
 @dataclass(frozen=True)
