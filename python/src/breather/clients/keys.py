@@ -1,8 +1,8 @@
 """``breather keys``: keyframes for animation tools, resampled onto a frame grid.
 
-The input is a take recorded by ``breather record`` (JSON lines, ``breather.record``) or
+The input is a take recorded by ``breather record`` (JSON lines, ``breather.clients.record``) or
 the frames of a render or demo, ``NAME-frames.csv`` (``time,state,lung,...,frame``,
-``breather.report``; the character is NAME). Each character's frames become samples of its
+``breather.offline.takefiles``; the character is NAME). Each character's frames become samples of its
 six values on a timeline, and each value is interpolated linearly onto the grid of `fps`
 frames a second; the state is held (the state of the last frame at or before the key).
 
@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from breather.protocol import State
+from breather.protocol import FRAME_COLUMNS, State
 
 FORMAT = "breather-keys"
 VERSION = 1
@@ -122,11 +122,9 @@ def read_recording(lines: Iterable[str], clock: str, path: str) -> dict[str, Tra
 
 def read_frames_csv(lines: list[str], name: str, path: str) -> dict[str, Track]:
     """The track of a take's ``NAME-frames.csv`` (FRAME_COLUMNS)."""
-    from breather.report import FRAME_COLUMNS  # here, not at the top: report loads numpy (see cli)
-
     rows = csv.reader(lines)
     head = next(rows, None)
-    if head != FRAME_COLUMNS:
+    if head != list(FRAME_COLUMNS):
         raise KeysError(f"{path} does not start with the header {','.join(FRAME_COLUMNS)!r} of NAME-frames.csv")
     track = Track()
     for number, row in enumerate(rows, 2):
