@@ -18,8 +18,8 @@ PACKAGE = ROOT / "python" / "src" / "breather"
 
 
 def make_library(folder: Path) -> Path:
-    (folder / "classes").mkdir(parents=True)
-    (folder / "classes" / "Breather.sc").write_text("Breather {}\n")
+    folder.mkdir(parents=True)
+    (folder / "Breather.quark").write_text("(name: \"Breather\")\n")
     return folder
 
 

@@ -53,11 +53,13 @@ _HEADLESS_WEBENGINE = "--single-process"
 
 
 # The class-library overwrites of an offline take's sclang: it builds none of the SynthDefs that
-# only a booted server uses (the folder's .sc file says which).
-OFFLINE_START_UP = Path(__file__).resolve().parent / "offline_sclang"
+# only a booted server uses (the folder's .sc file says which). They sit below a folder named
+# `ignore`, which sclang never enters on its own: a quark installed from a clone of the whole
+# repository leaves them out; an offline take's configuration names this folder outright.
+OFFLINE_START_UP = Path(__file__).resolve().parent / "offline_sclang" / "ignore" / "SystemOverwrites"
 
-# The file that marks a folder as Breather's class library.
-_LIBRARY_MARK = Path("classes") / "Breather.sc"
+# The file that marks a folder as Breather's class library: the quark's own.
+_LIBRARY_MARK = Path("Breather.quark")
 
 
 class TakeError(Exception):

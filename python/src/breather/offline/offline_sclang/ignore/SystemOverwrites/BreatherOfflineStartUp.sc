@@ -8,7 +8,8 @@ server uses: SystemSynthDefs' sixteen sets of bus and disk SynthDefs, and FreqSc
 That is 0.2 s of a 0.5 s start on two cores. An NRT take boots no server and sends its own
 SynthDefs in its Score, so it loses nothing. The IDE, the demo and the tests compile without
 this folder. Its name, SystemOverwrites, is where sclang expects deliberate overwrites of the
-class library, so it warns of none.
+class library, so it warns of none; the folder above it, `ignore`, is one sclang never enters
+by itself, so that a quark installed from a clone of the whole repository leaves it out.
 */
 + SystemSynthDefs { *initClass { } }
 
