@@ -1,14 +1,19 @@
-"""Shared fixtures: a real ``breather serve`` process on a free port, stopped by its handle."""
+"""Shared fixtures: a real ``breather serve`` process on a free port, stopped by its handle; the
+command line run in this process (`cli`)."""
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from commands import BREATHER
+
+from breather.cli import main
 
 HERE = Path(__file__).parent
 
@@ -69,6 +74,25 @@ def sidecar_factory(tmp_path):
     yield make
     for car in started:
         car.stop()
+
+
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """``breather ARGS`` run in this process (``breather.cli.main``), for tests of what the command
+    does rather than of its process: its status and output as ``subprocess.run`` gives them, as
+    text; `stdin` is what it reads from standard input."""
+
+    def run(*args: str, stdin: bytes = b"") -> subprocess.CompletedProcess[str]:
+        monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(stdin), encoding="utf-8"))
+        capsys.readouterr()
+        try:
+            code = main(list(args))
+        except SystemExit as stop:  # argparse's --help and --version
+            code = stop.code if isinstance(stop.code, int) else int(stop.code is not None)
+        printed = capsys.readouterr()
+        return subprocess.CompletedProcess([BREATHER, *args], code, printed.out, printed.err)
+
+    return run
 
 
 @pytest.fixture(scope="session")

@@ -102,6 +102,8 @@ def test_run_indexes_every_line_resumes_and_keeps_a_failure_to_its_line(tmp_path
     assert changed.sessions == [["a", "e"]], "a changed input, a missing output: rendered again"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_the_batch_command_renders_skips_and_reports_a_bad_line(tmp_path):
     source = tmp_path / "lines.jsonl"
     source.write_text("\n".join(json.dumps(r) for r in [
@@ -132,6 +134,8 @@ def test_a_missing_lines_file_is_bad_input(tmp_path):
     assert result.stderr.startswith("breather: cannot read") and result.stderr.count("\n") == 1
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_a_batch_on_a_dask_cluster_of_worker_processes(tmp_path):
     distributed = pytest.importorskip("distributed")
     source = write_csv(tmp_path / "lines.csv", ['one,"First line, on one worker."\n', 'two,"Second line.",,calm\n',
@@ -151,6 +155,8 @@ def test_a_batch_on_a_dask_cluster_of_worker_processes(tmp_path):
     assert not list(out.glob(".breather-batch-*")), "the marker of the shared folder is gone"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_a_worker_that_cannot_see_the_folder_sends_the_takes_back(tmp_path):
     [line] = lines_of(tmp_path, ['solo,"Back as files."\n'])
     results = batch.render_chunk([line], str(tmp_path / "elsewhere"), False, ".no-marker")

@@ -1,4 +1,5 @@
-"""The breather command line, run as a real process: output and bad input."""
+"""The breather command line: output and bad input, run in this process (conftest's `cli`);
+the console script and ``python -m breather`` as real processes, where the process is the point."""
 
 import json
 import subprocess
@@ -18,14 +19,23 @@ def run(*args, stdin=b""):
     return subprocess.run([BREATHER, *args], input=stdin, capture_output=True, timeout=60)
 
 
-def test_syllables_prints_one_line_per_word():
-    result = run("syllables", "every", "idea", "rhythm", "1999")
+def test_the_console_script_reads_stdin_and_exits_with_the_status():
+    result = run("parse", "--syllables", "3", "-", stdin=b"One, two; three. Four five six.")
+    assert result.returncode == 0 and result.stderr == b""
+    assert len(result.stdout.decode().splitlines()) >= 2
+    result = run("parse", "-", stdin=b"caf\xe9")
+    assert (result.returncode, result.stdout) == (2, b"")
+    assert result.stderr.decode().splitlines() == ["breather: standard input is not valid UTF-8 (byte 3)"]
+
+
+def test_syllables_prints_one_line_per_word(cli):
+    result = cli("syllables", "every", "idea", "rhythm", "1999")
     assert result.returncode == 0
-    assert result.stdout.decode().splitlines() == ["every\t3", "idea\t3", "rhythm\t2", "1999\t5"]
+    assert result.stdout.splitlines() == ["every\t3", "idea\t3", "rhythm\t2", "1999\t5"]
 
 
-def test_parse_json_tiles_the_file():
-    result = run("parse", "--json", str(PASSAGE))
+def test_parse_json_tiles_the_file(cli):
+    result = cli("parse", "--json", str(PASSAGE))
     assert result.returncode == 0, result.stderr
     groups = json.loads(result.stdout)
     text = PASSAGE.read_text()
@@ -36,17 +46,17 @@ def test_parse_json_tiles_the_file():
     assert groups[-1]["break"] == "end"
 
 
-def test_parse_reads_stdin_and_takes_options():
+def test_parse_reads_stdin_and_takes_options(cli):
     text = b"One, two; three. Four_ five six seven eight nine ten."
-    result = run("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._",
+    result = cli("parse", "--json", "--syllables", "3", "--urgency-limit", "10", "--markers", ",;._",
                  "--style", "paper", "-", stdin=text)
     assert result.returncode == 0, result.stderr
     groups = json.loads(result.stdout)
     # The budget is reached at "three."; "," is 12 characters back, past the limit, and
     # ";" is 7 back: ";" outranks ".", which lies right there.
     assert (groups[0]["text"], groups[0]["break"]) == ("One, two; ", ";")
-    plain = run("parse", "--syllables", "3", stdin=text)
-    assert len(plain.stdout.decode().splitlines()) >= 2
+    plain = cli("parse", "--syllables", "3", stdin=text)
+    assert len(plain.stdout.splitlines()) >= 2
 
 
 def test_python_dash_m_is_the_same_command():
@@ -71,37 +81,38 @@ def test_python_dash_m_is_the_same_command():
         ([], b"", "required"),
     ],
 )
-def test_bad_input_gets_one_line_and_status_2(args, stdin, message, tmp_path):
-    result = run(*args, stdin=stdin)
+def test_bad_input_gets_one_line_and_status_2(cli, args, stdin, message):
+    result = cli(*args, stdin=stdin)
     assert result.returncode == 2
-    assert result.stdout == b""
-    lines = result.stderr.decode().splitlines()
+    assert result.stdout == ""
+    lines = result.stderr.splitlines()
     assert len(lines) == 1 and message in lines[0], lines
 
 
-def test_a_directory_is_unreadable(tmp_path):
-    result = run("parse", str(tmp_path))
-    assert result.returncode == 2 and result.stdout == b"" and b"cannot read" in result.stderr
+def test_a_directory_is_unreadable(cli, tmp_path):
+    result = cli("parse", str(tmp_path))
+    assert result.returncode == 2 and result.stdout == "" and "cannot read" in result.stderr
 
 
-def test_parse_defaults_are_the_protocol_budget_and_urgency_rule():
+def test_parse_defaults_are_the_protocol_budget_and_urgency_rule(cli):
     """The default budget is BreathParams' lengthUtterance (13.94, not 14) and the urgency
     limit URGENCY_FACTOR times it: a "." 28 characters ahead is just out of reach."""
     text = "cat " * 20 + "at. more words here."
-    default = json.loads(run("parse", "--json", "--style", "paper", "-", stdin=text.encode()).stdout)
+    default = json.loads(cli("parse", "--json", "--style", "paper", "-", stdin=text.encode()).stdout)
     expected = breath_groups(text, DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR * DEFAULT_LENGTH_UTTERANCE, style="paper")
     assert [(g["start"], g["end"], g["break"]) for g in default] == [(g.start, g.end, g.brk) for g in expected]
     assert default[0]["break"] == "word"
-    old = run("parse", "--json", "--syllables", "14", "--urgency-limit", "28", "-", stdin=text.encode())
+    old = cli("parse", "--json", "--syllables", "14", "--urgency-limit", "28", "-", stdin=text.encode())
     old = json.loads(old.stdout)
     assert old[0]["break"] == "."
-    assert f"default {DEFAULT_LENGTH_UTTERANCE:.2f}" in " ".join(run("parse", "--help").stdout.decode().split())
+    assert f"default {DEFAULT_LENGTH_UTTERANCE:.2f}" in " ".join(cli("parse", "--help").stdout.split())
 
 
-def test_measure_at_the_default_rate_shares_the_render_with_an_explicit_one(tmp_path):
+@pytest.mark.tts
+def test_measure_at_the_default_rate_shares_the_render_with_an_explicit_one(cli, tmp_path):
     """The default rate is a float, as a rate from SuperCollider or --rate is: one cache entry."""
-    default = run("measure", "--cache", str(tmp_path), "Hello there.")
-    explicit = run("measure", "--cache", str(tmp_path), "--rate", "175", "Hello there.")
+    default = cli("measure", "--cache", str(tmp_path), "Hello there.")
+    explicit = cli("measure", "--cache", str(tmp_path), "--rate", "175", "Hello there.")
     assert default.returncode == 0 and explicit.returncode == 0, (default.stderr, explicit.stderr)
     assert json.loads(default.stdout)["path"] == json.loads(explicit.stdout)["path"]
     assert len(list(tmp_path.glob("**/*.wav"))) == 1

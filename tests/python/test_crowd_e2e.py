@@ -12,6 +12,8 @@ from __future__ import annotations
 import pytest
 from crowd import RATE, CrowdRun, crowd_texts, run_crowd
 
+pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts]
+
 CHARACTERS = 16
 WORDS = 24  # each text: about ten seconds of speech, two or three breath groups
 

@@ -77,6 +77,8 @@ def frames(take: Path, name: str) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_the_take_has_a_stem_per_character(take):
     names = ["ada", "bob", "cy"]
     per = [f"scene-{n}{suffix}" for n in names for suffix in (".wav", "-frames.csv", "-breaths.json", "-stats.json",
@@ -88,6 +90,8 @@ def test_the_take_has_a_stem_per_character(take):
     assert cast["bob"]["settings"] == [["capacityLung", 80.0]] and cast["cy"]["voice"] == "en-gb-x-rp"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_the_stems_sum_to_the_mix(take):
     mix, rate = soundfile.read(str(take / "scene.wav"), dtype="float64", always_2d=True)
     assert soundfile.info(str(take / "scene.wav")).subtype == "PCM_16"
@@ -102,6 +106,8 @@ def test_the_stems_sum_to_the_mix(take):
     assert worst <= 1.5 / 32768, "the mix is the stems' sum, to its 16-bit rounding"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_each_character_speaks_in_its_own_turns_in_order(take):
     turns = report(take)["turns"]
     assert [(t["character"], t["text"]) for t in turns] == script_turns()
@@ -121,6 +127,8 @@ def test_each_character_speaks_in_its_own_turns_in_order(take):
         assert np.abs(stem[~heard]).max(initial=0) == 0, f"{name}'s stem holds nothing of the others"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_the_answerer_breathes_in_in_the_gap(take):
     gap = answer_gap()
     turns = report(take)["turns"]
@@ -144,6 +152,8 @@ def test_the_answerer_breathes_in_in_the_gap(take):
         assert all(r["state"] == "idle" for r in quiet), "the answerer listens while the other speaks"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_no_word_is_lost_or_spoken_twice(take):
     turns = report(take)["turns"]
     for turn in turns:
@@ -154,6 +164,8 @@ def test_no_word_is_lost_or_spoken_twice(take):
     assert sorted(spoken) == sorted(said) and len(spoken) == len(said)
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_a_dialogue_renders_the_same_twice(script_file, take, tmp_path):
     again = tmp_path / "again"
     result = breather("render", "--dialogue", str(script_file), "--out", str(again), "--no-plot")
@@ -163,6 +175,8 @@ def test_a_dialogue_renders_the_same_twice(script_file, take, tmp_path):
             assert (again / path.name).read_bytes() == path.read_bytes(), path.name
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_each_character_breathes_by_its_own_settings(take, tmp_path):
     """Another cast line for ada changes ada's breaths and leaves bob's and cy's as they were."""
     path = tmp_path / "scene.txt"
@@ -181,9 +195,11 @@ def test_each_character_breathes_by_its_own_settings(take, tmp_path):
         assert shapes(out, name) == shapes(take, name), f"{name}'s breaths are his own"
 
 
-@pytest.mark.parametrize("case", ["no name", "empty", "unknown preset", "bad name", "says nothing",
-                                  "cast but silent", "unknown parameter", "bad voice", "unknown voice",
-                                  "with stems"])
+# The parameters are BreathParams' to check (sclang's), the voices the engine's to list.
+@pytest.mark.parametrize("case", ["no name", "empty", pytest.param("unknown preset", marks=pytest.mark.sclang),
+                                  "bad name", "says nothing", "cast but silent",
+                                  pytest.param("unknown parameter", marks=pytest.mark.sclang), "bad voice",
+                                  pytest.param("unknown voice", marks=pytest.mark.tts), "with stems"])
 def test_bad_scripts_fail_cleanly(case, tmp_path):
     script, message, extra = {
         "no name": ("ada: Hello.\nand then she left\n", "line 2: not NAME: text", []),

@@ -6,7 +6,10 @@ those that do not: a renamed class or method, a block cut in two, a missing brac
 
 from __future__ import annotations
 
+import pytest
 from sclang import ROOT, run_script
+
+pytestmark = pytest.mark.sclang
 
 
 def test_every_paragraph_of_every_example_compiles() -> None:

@@ -1,4 +1,5 @@
-"""Keyframes (breather.keys, `breather keys`): the resampler's arithmetic, both inputs, bad files."""
+"""Keyframes (breather.keys, `breather keys`, run in-process): the resampler's arithmetic, both inputs,
+bad files."""
 
 from __future__ import annotations
 
@@ -8,7 +9,6 @@ import json
 import math
 
 import pytest
-from commands import breather
 
 from breather import keys
 from breather.report import Frame, frames_csv
@@ -119,13 +119,13 @@ def test_json_and_csv_say_the_same(tmp_path):
         assert float(row["lung"]) == pytest.approx(k["lung"], abs=1e-6)
 
 
-def test_the_command_writes_csv_or_json(tmp_path):
+def test_the_command_writes_csv_or_json(tmp_path, cli):
     path = write(tmp_path / "take.jsonl", [HEADER] + [frame_line("ada", n, n / 60, n / 600) for n in range(1, 61)])
-    result = breather("keys", str(path), "--fps", "30", "--format", "csv")
+    result = cli("keys", str(path), "--fps", "30", "--format", "csv")
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines()[0] == ",".join(keys.CSV_COLUMNS) and len(result.stdout.splitlines()) == 31
     out = tmp_path / "keys.json"
-    result = breather("keys", str(path), "--fps", "24", "--out", str(out))
+    result = cli("keys", str(path), "--fps", "24", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith(f"{out}: keys at 24 fps: ada ")
     assert json.loads(out.read_text())["fps"] == 24.0
@@ -152,11 +152,11 @@ BAD_TAKES = [
 
 
 @pytest.mark.parametrize("name, data, message", BAD_TAKES, ids=[b[0] for b in BAD_TAKES])
-def test_a_bad_take_gets_status_2_and_a_message(tmp_path, name, data, message):
+def test_a_bad_take_gets_status_2_and_a_message(tmp_path, cli, name, data, message):
     path = tmp_path / name
     if data is not None:
         path.write_bytes(data)
-    result = breather("keys", str(path), "--fps", "24")
+    result = cli("keys", str(path), "--fps", "24")
     assert (result.returncode, result.stdout) == (2, ""), result.stderr
     assert result.stderr.startswith("breather: ") and message in result.stderr, result.stderr
     assert len(result.stderr.splitlines()) == 1
@@ -166,13 +166,13 @@ def test_a_bad_take_gets_status_2_and_a_message(tmp_path, name, data, message):
     (["--fps", "0"], "fps"), (["--fps", "abc"], "fps"), (["--fps", "5000"], "fps"),
     (["--format", "xml"], "format"), (["--clock", "wall"], "clock"),
 ])
-def test_bad_options_get_status_2(tmp_path, args, message):
+def test_bad_options_get_status_2(tmp_path, cli, args, message):
     path = write(tmp_path / "t.jsonl", [frame_line("ada", 1, 1.0, 0.1)])
-    result = breather("keys", str(path), *args)
+    result = cli("keys", str(path), *args)
     assert result.returncode == 2 and message in result.stderr, result.stderr
 
 
-def test_an_unwritable_out_gets_status_2(tmp_path):
+def test_an_unwritable_out_gets_status_2(tmp_path, cli):
     path = write(tmp_path / "t.jsonl", [frame_line("ada", 1, 1.0, 0.1)])
-    result = breather("keys", str(path), "--out", str(tmp_path / "no" / "such" / "dir" / "k.json"))
+    result = cli("keys", str(path), "--out", str(tmp_path / "no" / "such" / "dir" / "k.json"))
     assert result.returncode == 2 and "cannot write" in result.stderr

@@ -11,10 +11,13 @@ from __future__ import annotations
 import re
 from itertools import pairwise
 
+import pytest
 from mirror_sync import drift, frames_of, tag, tag_steps, transitions
 from sclang import MIRROR_TEXT
 
 from breather.protocol import MIRROR_VALUES, State
+
+pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts]
 
 RATE = 60
 

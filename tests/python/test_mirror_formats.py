@@ -24,6 +24,8 @@ from breather.protocol import (
     VRCHAT_PARAMETERS,
 )
 
+pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts]
+
 F32 = 1e-5  # values travel as float32
 
 

@@ -49,6 +49,8 @@ def lung(out: Path) -> np.ndarray:
         return np.array([float(row["lung"]) for row in csv.DictReader(file)])
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_the_same_seed_gives_the_same_take_and_another_seed_another(default_take, tmp_path):
     out, _ = default_take
     render(tmp_path / "again", "--seed", "1")
@@ -66,6 +68,8 @@ def test_a_bad_seed_is_refused(seed, tmp_path):
     assert "--seed" in result.stderr
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_breath_sound_amplitude_moves_the_breaths_in_db_steps(default_take, tmp_path):
     _, base = default_take
     half = render(tmp_path / "half", "--set", "amplitudeBreathingSound=0.25")
@@ -73,6 +77,8 @@ def test_breath_sound_amplitude_moves_the_breaths_in_db_steps(default_take, tmp_
     assert half["breath_to_speech_db"] - base["breath_to_speech_db"] == pytest.approx(-6.0, abs=1.0)
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_the_lung_keeps_within_the_speaking_range(default_take, tmp_path):
     out, _ = default_take
     natural = lung(out)
@@ -102,6 +108,8 @@ PRESET_DIRECTIONS = {
 }
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 @pytest.mark.parametrize("preset", sorted(PRESET_DIRECTIONS))
 def test_each_preset_moves_the_figures_the_way_its_help_says(preset, default_take, tmp_path):
     _, neutral = default_take
@@ -127,6 +135,8 @@ def write_take(path: Path, seconds: float, rate: int, rms_db: float, channels: i
     soundfile.write(str(path), noise.astype(np.float32), rate, subtype="PCM_24")
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_own_recordings_at_any_rate_and_level_are_brought_to_one_loudness(default_take, tmp_path):
     _, base = default_take
     folder = tmp_path / "my breaths"
@@ -139,10 +149,12 @@ def test_own_recordings_at_any_rate_and_level_are_brought_to_one_loudness(defaul
     assert figures["breath_to_speech_db"] == pytest.approx(base["breath_to_speech_db"], abs=3.0)
 
 
+# The command line finds the folder; sclang (BreathSounds) reads what is in it.
 @pytest.mark.parametrize("make, message", [
     (lambda folder: None, "not a folder"),
-    (lambda folder: folder.mkdir(), "no file named nose"),
-    (lambda folder: (folder.mkdir(), (folder / "nose.wav").write_text("not sound")), "cannot read"),
+    pytest.param(lambda folder: folder.mkdir(), "no file named nose", marks=pytest.mark.sclang),
+    pytest.param(lambda folder: (folder.mkdir(), (folder / "nose.wav").write_text("not sound")), "cannot read",
+                 marks=pytest.mark.sclang),
 ])
 def test_a_folder_of_recordings_that_will_not_do_is_refused(make, message, tmp_path):
     folder = tmp_path / "breaths"

@@ -26,6 +26,8 @@ from breather.oscquery import SERVICE_TYPE
 from breather.protocol import MIRROR_FORMAT_EVENTS, MIRROR_VALUES, State, mirror_address
 from breather.takes import free_port
 
+pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts]
+
 TEXT = "The lighthouse keeper woke before dawn. He climbed the narrow stairs and wiped the lenses."
 NAME = "e2e"
 

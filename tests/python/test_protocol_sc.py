@@ -17,6 +17,8 @@ from test_natural_render import PARAMS_HELP, help_presets
 
 from breather import groups, protocol
 
+pytestmark = pytest.mark.sclang
+
 
 @pytest.fixture(scope="module")
 def facts() -> dict:

@@ -8,9 +8,12 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
+import pytest
 from sclang import ROOT
 
 from breather.takes import sclang_env
+
+pytestmark = pytest.mark.sclang
 
 QUARK = ROOT / "sc" / "Breather"
 

@@ -40,6 +40,8 @@ def rendered(text_file: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_a_render_writes_the_four_files(rendered):
     names = sorted(p.name for p in rendered.iterdir())
     assert names == ["line-breaths.json", "line-frames.csv", "line-stats.json", "line-stems.wav", "line.png",
@@ -56,6 +58,8 @@ def test_a_render_writes_the_four_files(rendered):
     assert header.startswith("time,state,lung,thorax,abdomen,neck,nostril,mouth")
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_speech_starts_exactly_on_its_expiration(rendered):
     """0 samples off: the first voiced sample of each group is the first sample of its ramp."""
     stems, rate = soundfile.read(str(rendered / "line-stems.wav"), dtype="float32", always_2d=True)
@@ -78,6 +82,8 @@ def test_speech_starts_exactly_on_its_expiration(rendered):
         assert bottom >= -0.05 - 1e-6, "never below 35 % VC (BreathPlanner.maxDebt)"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_frames_fall_at_exact_frame_times(rendered):
     rows = (rendered / "line-frames.csv").read_text().splitlines()[1:]
     times = [float(r.split(",")[0]) for r in rows]
@@ -87,6 +93,8 @@ def test_frames_fall_at_exact_frame_times(rendered):
     assert all(FRAME_ROW.fullmatch(r) for r in rows)
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_a_render_is_deterministic(text_file, rendered, tmp_path):
     again = tmp_path / "again"
     result = breather("render", str(text_file), "--out", str(again))
@@ -95,6 +103,9 @@ def test_a_render_is_deterministic(text_file, rendered, tmp_path):
         assert (again / name).read_bytes() == (rendered / name).read_bytes(), name
 
 
+@pytest.mark.realtime
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_real_time_and_offline_timelines_agree(text_file, rendered, tmp_path):
     result = breather("demo", "--text-file", str(text_file), "--out", str(tmp_path), timeout=240)
     assert result.returncode == 0, result.stderr
@@ -113,7 +124,9 @@ def test_real_time_and_offline_timelines_agree(text_file, rendered, tmp_path):
     assert worst <= BLOCK
 
 
-@pytest.mark.parametrize("case", ["missing file", "unknown preset", "unknown parameter", "out of range",
+# sclang checks the parameters (BreathParams); the command line checks the rest before it starts.
+@pytest.mark.parametrize("case", ["missing file", *(pytest.param(case, marks=pytest.mark.sclang) for case in
+                                                    ("unknown preset", "unknown parameter", "out of range")),
                                   "not a number", "bad setting", "unwritable folder", "empty text", "not utf-8"])
 def test_bad_input_fails_cleanly(case, text_file, tmp_path):
     out = tmp_path / "out"
@@ -138,6 +151,8 @@ def test_bad_input_fails_cleanly(case, text_file, tmp_path):
     assert not out.exists(), "no partial files, and no folder made for them"
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_several_texts_render_in_one_session(text_file, tmp_path):
     second = tmp_path / "second.txt"
     second.write_text("A second line, rendered in the same session. It breathes on its own.")
@@ -153,6 +168,8 @@ def test_several_texts_render_in_one_session(text_file, tmp_path):
     assert clash.returncode == 2 and "one name" in clash.stderr
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_a_full_disk_fails_cleanly(text_file, tmp_path):
     """The take does not fit: one line, status 2, nothing left behind (it used to hang)."""
     out = tmp_path / "full"

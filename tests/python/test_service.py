@@ -59,6 +59,7 @@ def service(sidecar_factory):
     client.close()
 
 
+@pytest.mark.tts
 def test_ping_answers_with_the_version_and_the_inbox(service):
     car, client = service
     pong = expect(Pong, client.request(Ping))
@@ -69,6 +70,7 @@ def test_ping_answers_with_the_version_and_the_inbox(service):
     assert stat.S_IMODE(inbox.stat().st_mode) == 0o700
 
 
+@pytest.mark.tts
 def test_a_100_kb_text_gives_measured_groups(service):
     car, client = service
     text = big_text()
@@ -104,6 +106,7 @@ def test_a_100_kb_text_gives_measured_groups(service):
     assert longest.speech_end - longest.speech_start > shortest.speech_end - shortest.speech_start
 
 
+@pytest.mark.tts
 def test_the_last_group_ends_the_text(service):
     _, client = service
     data = b"One short line. And another one to end it"
@@ -113,6 +116,7 @@ def test_the_last_group_ends_the_text(service):
     assert last.end == len(data) and last.break_ == "end"
 
 
+@pytest.mark.tts
 def test_same_request_after_a_restart_gives_the_same_answer(sidecar_factory, tmp_path):
     data = UNICODE_LINE.encode() * 3
     car = sidecar_factory(cache=tmp_path / "c")
@@ -133,6 +137,7 @@ def test_same_request_after_a_restart_gives_the_same_answer(sidecar_factory, tmp
     client.close()
 
 
+@pytest.mark.tts
 def test_sending_an_id_again_replaces_its_text_and_a_refused_one_changes_nothing(service):
     _, client = service
     client.load_text("t", b"First words.")
@@ -142,6 +147,7 @@ def test_sending_an_id_again_replaces_its_text_and_a_refused_one_changes_nothing
     assert group_reply(client.group("t", 0, 100, 0)).spoken == "Second words here."
 
 
+@pytest.mark.tts
 def test_text_load_errors(service):
     _, client = service
     inbox = client.inbox()
@@ -190,6 +196,7 @@ def test_text_load_errors(service):
     assert client.ping()
 
 
+@pytest.mark.tts
 def test_groups_of_texts_not_held_and_offsets_outside(service):
     _, client = service
     assert error_code(client.group("never-sent", 0)) == "unknown-text"
@@ -205,6 +212,7 @@ def test_groups_of_texts_not_held_and_offsets_outside(service):
     assert client.ping()
 
 
+@pytest.mark.tts
 def test_offsets_are_bytes_and_errors_quote_bytes(service):
     _, client = service
     data = "é é é é".encode()
@@ -251,6 +259,7 @@ BAD_REQUESTS = [
 ]
 
 
+@pytest.mark.tts
 @pytest.mark.parametrize("address, args, code", BAD_REQUESTS)
 def test_bad_requests_get_an_error_and_the_service_stays_up(service, address, args, code):
     _, client = service
@@ -262,6 +271,7 @@ def test_bad_requests_get_an_error_and_the_service_stays_up(service, address, ar
     assert client.ping()
 
 
+@pytest.mark.tts
 def test_random_bytes_and_broken_packets_are_dropped(service):
     _, client = service
     rng = random.Random(7)
@@ -278,6 +288,7 @@ def test_random_bytes_and_broken_packets_are_dropped(service):
     assert client.ping(timeout=1, tries=5)
 
 
+@pytest.mark.tts
 def test_a_bundle_from_the_far_future_does_not_stall_the_service(service):
     _, client = service
     bundle = OscBundleBuilder(int(time.time()) + 3600)
@@ -287,6 +298,7 @@ def test_a_bundle_from_the_far_future_does_not_stall_the_service(service):
     assert reply is not None and reply.address == Pong.ADDRESS
 
 
+@pytest.mark.tts
 def test_liblo_oscsend_requests(service):
     """Datagrams from an independent OSC implementation: liblo's oscsend."""
     car, client = service
@@ -315,6 +327,7 @@ def test_liblo_oscsend_requests(service):
     assert client.ping()
 
 
+@pytest.mark.tts
 def test_a_reply_port_that_never_reads(service):
     _, client = service
     mute = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -333,6 +346,7 @@ def test_a_reply_port_that_never_reads(service):
     mute.close()
 
 
+@pytest.mark.tts
 def test_several_clients_at_once_get_only_their_own_replies(service):
     car, _ = service
     clients = [OscClient(car.port) for _ in range(4)]
@@ -477,6 +491,7 @@ def test_an_engine_that_cannot_start_gives_estimates(sidecar_factory):
     client.close()
 
 
+@pytest.mark.tts
 def test_an_unknown_voice_gives_an_estimate_and_the_engine_stays(service):
     _, client = service
     client.load_text("t", b"Hello there.")
@@ -485,6 +500,7 @@ def test_an_unknown_voice_gives_an_estimate_and_the_engine_stays(service):
     assert group_reply(client.group("t", 0)).status == "ok"
 
 
+@pytest.mark.tts
 def test_stops_cleanly_on_sigint_and_sigterm(sidecar_factory):
     for sig in (signal.SIGINT, signal.SIGTERM):
         car = sidecar_factory()
@@ -492,6 +508,7 @@ def test_stops_cleanly_on_sigint_and_sigterm(sidecar_factory):
         assert car.proc.wait(timeout=10) == 0
 
 
+@pytest.mark.tts
 def test_exits_when_its_parent_goes_away(sidecar_factory):
     parent = subprocess.Popen(["sleep", "60"])
     car = sidecar_factory("--parent-pid", str(parent.pid))
@@ -501,6 +518,7 @@ def test_exits_when_its_parent_goes_away(sidecar_factory):
     assert car.proc.wait(timeout=10) == 0
 
 
+@pytest.mark.tts
 def test_serve_refuses_a_busy_port(sidecar_factory, tmp_path):
     car = sidecar_factory()
     result = subprocess.run([car.args[0], "serve", "--port", str(car.port), "--cache", str(tmp_path / "c2")],
@@ -508,6 +526,7 @@ def test_serve_refuses_a_busy_port(sidecar_factory, tmp_path):
     assert result.returncode == 2 and "cannot listen" in result.stderr and result.stdout == ""
 
 
+@pytest.mark.tts
 def test_serve_takes_an_inbox_folder_and_refuses_a_shared_one(sidecar_factory, tmp_path):
     car = sidecar_factory("--inbox", str(tmp_path / "mine"))
     assert OscClient(car.port).inbox() == (tmp_path / "mine").resolve()
@@ -519,6 +538,7 @@ def test_serve_takes_an_inbox_folder_and_refuses_a_shared_one(sidecar_factory, t
     assert result.returncode == 2 and "cannot use inbox" in result.stderr and "0700" in result.stderr
 
 
+@pytest.mark.tts
 def test_inherited_sockets_are_closed(sidecar_factory):
     """sclang starts the sidecar holding its UDP port: the sidecar must not keep a copy."""
     inherited = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -536,6 +556,7 @@ def test_inherited_sockets_are_closed(sidecar_factory):
     inherited.close()
 
 
+@pytest.mark.tts
 def test_the_log_is_private_takes_stderr_and_records_a_crash(sidecar_factory):
     car = sidecar_factory()
     assert OscClient(car.port).ping()
@@ -547,6 +568,7 @@ def test_the_log_is_private_takes_stderr_and_records_a_crash(sidecar_factory):
     assert "Fatal Python error" in car.log.read_text(), "a crash leaves its traceback in the log"
 
 
+@pytest.mark.tts
 def test_the_default_log_is_in_the_users_state_folder(tmp_path):
     car = Sidecar(tmp_path / "cache", env={"XDG_STATE_HOME": str(tmp_path / "state")})
     at = car.args.index("--log-file")
@@ -561,6 +583,7 @@ def test_the_default_log_is_in_the_users_state_folder(tmp_path):
         assert car.stop() == 0
 
 
+@pytest.mark.tts
 def test_prefetch_renders_the_next_groups_at_once_and_answers_the_same(sidecar_factory, tmp_path):
     text = " ".join(f"Sentence number {n} of the prefetched text, said once." for n in range(12)).encode()
     answers = {}
@@ -587,6 +610,7 @@ def test_prefetch_renders_the_next_groups_at_once_and_answers_the_same(sidecar_f
     assert answers[True] == answers[False], "prefetching changes no group"
 
 
+@pytest.mark.tts
 def test_tts_after_stdin_starts_the_workers_only_when_stdin_closes(tmp_path):
     """``serve --tts-after-stdin`` (a render's sidecar, while sclang compiles): it answers at
     once, but its TTS worker (a process of its own) starts only once stdin is closed, and

@@ -314,6 +314,7 @@ def test_concurrent_requests_for_one_text_render_once(tmp_path):
     assert len(list((tmp_path / "c").iterdir())) == 1, "one file, no temporary left behind"
 
 
+@pytest.mark.tts
 def test_real_tts_renders_are_measured(tmp_path):
     pool = TTSPool(1)
     renderer = SpeechRenderer(RenderCache(tmp_path / "c"), pool)
@@ -333,6 +334,7 @@ def test_real_tts_renders_are_measured(tmp_path):
     assert long.speech_end - long.speech_start == pytest.approx(estimate_duration(15), rel=0.35)
 
 
+@pytest.mark.tts
 def test_the_engine_writes_the_bytes_soundfile_would(tmp_path):
     """16-bit mono WAV at SAMPLE_RATE, byte for byte as soundfile writes the same samples (it
     did until the worker wrote them with the standard library's wave): cached files and the

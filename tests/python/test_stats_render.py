@@ -18,6 +18,8 @@ from commands import breather
 
 from breather import stats
 
+pytestmark = [pytest.mark.sclang, pytest.mark.tts]
+
 TEXT = ("The rain had stopped by the time we reached the station, and the platform was empty. "
         "Nobody came.\n\nWe waited_ and waited, watching the signals change from red to green and back again, "
         "until the last train of the evening finally rolled in.")

@@ -183,6 +183,7 @@ def test_parse_takes_a_style() -> None:
     assert len(result.stdout.decode().splitlines()) == len(breath_groups(PASSAGE, style="spontaneous"))
 
 
+@pytest.mark.tts
 def test_the_service_places_groups_in_the_style_asked_for(sidecar_factory) -> None:
     car = sidecar_factory()
     client = OscClient(car.port)

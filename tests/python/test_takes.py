@@ -89,6 +89,7 @@ def test_the_sidecar_and_the_command_line_import_neither_matplotlib_nor_numpy():
     assert result.stdout.strip() == "[]"
 
 
+@pytest.mark.sclang
 @pytest.mark.parametrize("offline", [False, True])
 def test_an_offline_takes_sclang_builds_none_of_a_servers_synthdefs(tmp_path, offline):
     """takes.OFFLINE_START_UP: SystemSynthDefs builds nothing at start-up, the class library
@@ -129,6 +130,8 @@ def children(pid: int) -> list[int]:
     return found
 
 
+@pytest.mark.sclang
+@pytest.mark.tts
 def test_ctrl_c_during_a_render_is_one_line_and_status_130(tmp_path):
     (tmp_path / "line.txt").write_text("Hello there. I was wondering whether you could help me. " * 20)
     proc = subprocess.Popen([BREATHER, "render", str(tmp_path / "line.txt"), "--out", str(tmp_path / "out")],

@@ -21,6 +21,8 @@ from commands import breather
 from sclang import run_mirrored
 from viewing import chromium, tool, viewer_page
 
+pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts, pytest.mark.browser]
+
 TEXT = "The lighthouse keeper woke before dawn. He climbed the narrow stairs_ and wiped the lenses."
 NAME = "e2e"
 SAMPLE = """name => {

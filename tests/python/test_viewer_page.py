@@ -57,6 +57,7 @@ def svg_attr(page, name, part, attr):
                          ".${part}`).getAttribute(attr)", [name, part, attr])
 
 
+@pytest.mark.browser
 def test_a_plain_frame_is_drawn_at_once_and_a_tagged_one_at_its_tag(page, viewer):
     viewer.send(frame("hold", 1, 0.1))
     assert wait_until(lambda: counter_is(page, "hold", 1), 3)
@@ -78,6 +79,7 @@ def test_a_plain_frame_is_drawn_at_once_and_a_tagged_one_at_its_tag(page, viewer
     assert stats["received"] == stats["shown"] == 2 and stats["held"] == 1
 
 
+@pytest.mark.browser
 def test_the_drawing_follows_the_frame(page, viewer):
     for counter, lung, neck, mouth, nostril, st in [(1, 0.0, 0.0, 0.0, 0.0, State.IDLE),
                                                     (2, 0.3, 4.5, 0.1, 0.8, State.INSPIRATION),
@@ -97,6 +99,7 @@ def test_the_drawing_follows_the_frame(page, viewer):
         assert page.text_content('section.character[data-name="draw"] .state') == st.label
 
 
+@pytest.mark.browser
 def test_events_are_shown_at_their_tags_and_the_subtitle_is_the_group(page, viewer):
     viewer.send(frame("talk", 1, 0.1))
     tag = time.time() + 0.4
@@ -113,6 +116,7 @@ def test_events_are_shown_at_their_tags_and_the_subtitle_is_the_group(page, view
     assert wait_until(lambda: page.evaluate("window.breather.subtitles.talk") == "", 4)
 
 
+@pytest.mark.browser
 def test_bad_input_is_ignored_and_never_run(page, viewer):
     page.evaluate("window.pwned = false")
     viewer.send(b"\x00\x01garbage", b"#bundle\x00broken", message("/breather/bad/explode", 1),
@@ -134,6 +138,7 @@ def test_bad_input_is_ignored_and_never_run(page, viewer):
     assert viewer.proc.poll() is None
 
 
+@pytest.mark.browser
 def test_a_name_like_proto_is_only_a_name(page, viewer):
     viewer.send(frame("__proto__", 1, 0.2), frame("constructor", 1, 0.3))
     assert wait_until(lambda: page.evaluate("Object.keys(window.breather.frames).includes('__proto__')"), 3)
@@ -141,6 +146,7 @@ def test_a_name_like_proto_is_only_a_name(page, viewer):
     assert page.evaluate("({}).lung === undefined && typeof ({}).constructor === 'function'")
 
 
+@pytest.mark.browser
 def test_a_page_that_joins_late_gets_the_latest_of_each_character(browser, viewer):
     viewer.send(frame("late", 41, 0.25), group("late", "Already said.", 0.0, 30.0))
     time.sleep(0.3)

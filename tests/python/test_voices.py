@@ -48,6 +48,7 @@ def test_voices_prints_id_name_languages_a_line():
     assert result.stdout == "fake/one\tFake One\txx,xx-yy\nfake/two\tFake Two\tzz\n"
 
 
+@pytest.mark.tts
 def test_voices_of_the_real_espeak_ng():
     plain = breather("voices")
     assert plain.returncode == 0, plain.stderr
@@ -61,12 +62,14 @@ def test_voices_of_the_real_espeak_ng():
     assert [[v["id"], v["name"], ",".join(v["languages"])] for v in listed] == rows
 
 
+@pytest.mark.tts
 def test_a_bare_espeak_id_is_accepted(tmp_path):
     result = breather("measure", "--cache", str(tmp_path), "--voice", "cmn", "你好")
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["status"] == "ok"
 
 
+@pytest.mark.tts
 def test_an_unknown_voice_is_one_line_and_status_2(tmp_path):
     result = breather("measure", "--cache", str(tmp_path), "--voice", "cmm", "hello")
     assert result.returncode == 2 and result.stdout == ""
