@@ -290,6 +290,7 @@ def test_the_swell_is_periodic_over_a_take():
         assert abs(swell[0] - swell[-1]) <= np.abs(np.diff(swell)).max() * 1.01
 
 
+@pytest.mark.slow
 def test_the_takes_differ():
     for a, b in itertools.combinations(FILES, 2):
         x, y = samples(a), samples(b)

@@ -59,7 +59,8 @@ def assert_spoken_keeps_what_is_said(text, spoken):
         if ch == expected:
             expected = next(said, None)
         else:
-            assert unicodedata.category(ch) in ("So", "Sk", "Mn", "Me", "Cf"), (ch, text, spoken)
+            # Cn: a pictograph newer than this Python's Unicode data (U+1F774 is Unicode 15's).
+            assert unicodedata.category(ch) in ("So", "Sk", "Mn", "Me", "Cf", "Cn"), (ch, text, spoken)
     assert expected is None, (spoken, text)
 
 

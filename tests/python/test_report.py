@@ -125,6 +125,7 @@ def test_a_windows_mean_square_is_that_of_its_float_samples_exactly(tmp_path, su
         assert in_memory.mean_square(start, stop) == expected
 
 
+@pytest.mark.slow
 def test_a_long_take_is_read_in_blocks_and_plotted_as_an_overview_and_pages(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "BLOCK_FRAMES", 1000)  # many blocks, as an hour-long take has
     seconds = report.PAGE_SECONDS * 2 + 10

@@ -379,6 +379,7 @@ FLOOD = 5000
 FIRST_ID = 1_000_000  # the flood's request ids, apart from the client's own
 
 
+@pytest.mark.slow
 def test_a_flood_of_groups_gets_busy_at_once_and_pings_are_still_answered(sidecar_factory):
     # Every render takes 1.2 s and one engine renders, so the pending groups fill up at once.
     car = sidecar_factory("--tts-engine", "fake_engines:SlowEngine", "--tts-workers", "1")
