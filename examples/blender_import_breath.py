@@ -9,7 +9,7 @@
 Or open this file in Blender's Text Editor, set ARGS below, and press Run Script.
 
 What it keys, on the character's frames (one key per frame of the keys, linear):
-- shape keys of the mesh (`--names default`): `Breath` <- lung / LUNG_FULL (0..1 over the lung's
+- shape keys of the mesh (`--names default`): `Breath` <- lung / LUNG_TOP (0..1 over the lung's
   range), `Chest` <- thorax, `Belly` <- abdomen, `MouthOpen` <- mouth, `Nostrils` <- nostril;
   `--names arkit` keys ARKit's `jawOpen` <- mouth, `noseSneerLeft` and `noseSneerRight` <- nostril
   (and `Breath`), for ARKit- or MetaHuman-style faces. Make the shape keys your rig lacks
@@ -39,13 +39,15 @@ except ImportError:
     bpy = None
 
 ARGS: list[str] = []  # for the Text Editor: e.g. ["/path/to/take-keys.json", "--mesh", "Body"]
-LUNG_FULL = 0.4  # the lung's value at a full breath (share of vital capacity; see the Breather help)
+# The lung's value at the largest breath (share of vital capacity above rest): BreathPlanner.volumeRange[1],
+# the top of the viewer's bar (tests/python/test_protocol_sc.py holds the three together).
+LUNG_TOP = 0.4
 NECK_SIGN = 1.0
 # shape key -> (value of the keys, scale)
 MAPPINGS: dict[str, dict[str, tuple[str, float]]] = {
-    "default": {"Breath": ("lung", 1 / LUNG_FULL), "Chest": ("thorax", 1.0), "Belly": ("abdomen", 1.0),
+    "default": {"Breath": ("lung", 1 / LUNG_TOP), "Chest": ("thorax", 1.0), "Belly": ("abdomen", 1.0),
                 "MouthOpen": ("mouth", 1.0), "Nostrils": ("nostril", 1.0)},
-    "arkit": {"Breath": ("lung", 1 / LUNG_FULL), "jawOpen": ("mouth", 1.0), "noseSneerLeft": ("nostril", 1.0),
+    "arkit": {"Breath": ("lung", 1 / LUNG_TOP), "jawOpen": ("mouth", 1.0), "noseSneerLeft": ("nostril", 1.0),
               "noseSneerRight": ("nostril", 1.0)},
 }
 

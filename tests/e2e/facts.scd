@@ -2,15 +2,24 @@
 // sidecar, as one JSON line after "FACTS ", and exits.
 (
 var low = BreathParams.new.lowLevel;
+// The rest as BreatherOSCQuery writes JSON (sorted keys, strings escaped), spliced in below.
+var more = BreatherOSCQuery.json((
+	sidecarDefaultPort: BreatherSidecar.defaultPort,
+	defaultFrameRate: BreatherRig.defaultFrameRate, maxFrameRate: BreatherRig.maxFrameRate,
+	timelineHeader: BreatherRender.timelineHeader, framesTsvColumns: BreatherRender.framesTsvColumns,
+	infoText: BreatherRender.infoText(BreatherRig.defaultFrameRate),
+	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
+	sentenceBreaks: BreathPlanner.sentenceBreaks
+)).drop(1).drop(-1);
 ("FACTS {\"protocol\": %, \"version\": %, \"urgencyFactor\": %, \"defaultLengthUtterance\": %, "
-	"\"secondsPerSyllable\": %, \"defaultRate\": %, \"markers\": [%], \"valueNames\": [%], \"styles\": [%], \"defaultStyle\": %, \"defaultSeed\": %, \"maxSeed\": %, \"presets\": [%], \"mirror\": %}").format(
+	"\"secondsPerSyllable\": %, \"defaultRate\": %, \"markers\": [%], \"valueNames\": [%], \"styles\": [%], \"defaultStyle\": %, \"defaultSeed\": %, \"maxSeed\": %, \"presets\": [%], \"mirror\": %, %}").format(
 	BreatherProtocol.describe, Breather.version.quote, BreathParams.urgencyFactor,
 	low[\lengthUtterance].asStringPrec(17), BreathPlanner.secondsPerSyllable, BreathPlanner.defaultRate,
 	BreatherProtocol.markers.collect { |m| if(m == "\n") { "\"\\n\"" } { m.quote } }.join(", "),
 	BreatherMirror.valueNames.collect { |n| n.asString.quote }.join(", "),
 	BreatherProtocol.styles.collect { |n| n.asString.quote }.join(", "), BreatherProtocol.defaultStyle.asString.quote,
 	BreathVariation.defaultSeed, BreathVariation.maxSeed,
-	BreathParams.presets.keys.asArray.sort.collect { |n| n.asString.quote }.join(", "), BreatherFormat.describe
+	BreathParams.presets.keys.asArray.sort.collect { |n| n.asString.quote }.join(", "), BreatherFormat.describe, more
 ).postln;
 0.exit;
 )

@@ -4,6 +4,7 @@ command line run in this process (`cli`)."""
 from __future__ import annotations
 
 import io
+import json
 import os
 import re
 import subprocess
@@ -93,6 +94,19 @@ def cli(capsys, monkeypatch):
         return subprocess.CompletedProcess([BREATHER, *args], code, printed.out, printed.err)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def facts() -> dict:
+    """What the class library says of the facts it shares with the package (tests/e2e/facts.scd),
+    as sclang prints them; tests that need a constant of the planner read it here. Needs sclang."""
+    from sclang import ROOT, run_script
+
+    out = run_script(ROOT / "tests" / "e2e" / "facts.scd", {})
+    lines = [line for line in out.splitlines() if line.startswith("FACTS ")]
+    assert lines, f"sclang printed no facts:\n{out[-3000:]}"
+    found: dict = json.loads(lines[0][len("FACTS "):])
+    return found
 
 
 @pytest.fixture(scope="session")

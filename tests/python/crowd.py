@@ -26,9 +26,10 @@ from procstat import cpu_seconds
 from sclang import ROOT, start_sclang
 
 from breather.mirror import timed_messages
+from breather.protocol import DEFAULT_FRAME_RATE
 from breather.takes import free_port
 
-RATE = 60  # frames a second, the mirror's default
+RATE = DEFAULT_FRAME_RATE  # frames a second, the mirror's default
 RECEIVE_BUFFER = 32 * 1024 * 1024  # 128 characters' frames for a second or more, should this thread stall
 
 

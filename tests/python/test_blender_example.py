@@ -56,7 +56,7 @@ def test_the_plan_keys_shape_keys_and_the_neck_from_blender_frame_1(example, doc
         assert [f for f, _ in shape] == [k["frame"] + 1 for k in ada]
     for (_, breath), (_, mouth), (_, angle), key in zip(plan.shape_keys["Breath"], plan.shape_keys["MouthOpen"],
                                                              plan.neck, ada, strict=True):
-        assert breath == pytest.approx(key["lung"] / example.LUNG_FULL, abs=1e-5)
+        assert breath == pytest.approx(key["lung"] / example.LUNG_TOP, abs=1e-5)
         assert mouth == pytest.approx(key["mouth"], abs=1e-6)
         assert angle == pytest.approx(math.radians(key["neck"]), abs=1e-6)
     assert plan.markers == [(1 + 12, "The lighthouse keeper woke before dawn,")]

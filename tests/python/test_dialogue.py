@@ -21,10 +21,11 @@ import soundfile
 from commands import breather
 
 from breather import dialogue
+from breather.protocol import DEFAULT_FRAME_RATE
 
 ROOT = Path(__file__).parents[2]
 BLOCK = 64 / 48000  # BreatherRender's control block: every event is moved to one
-FRAME = 1 / 60  # BreatherDialogue's frameRate
+FRAME = 1 / DEFAULT_FRAME_RATE  # BreatherDialogue's frameRate
 SCRIPT = """\
 # Three characters; the last speaks twice in a row.
 @ada preset=calm seed=3

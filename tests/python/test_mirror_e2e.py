@@ -15,11 +15,11 @@ import pytest
 from mirror_sync import drift, frames_of, tag, tag_steps, transitions
 from sclang import MIRROR_TEXT
 
-from breather.protocol import MIRROR_VALUES, State
+from breather.protocol import DEFAULT_FRAME_RATE, MIRROR_VALUES, State
 
 pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts]
 
-RATE = 60
+RATE = DEFAULT_FRAME_RATE
 
 
 def clock_jumps(output: str) -> int:

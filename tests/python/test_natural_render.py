@@ -25,8 +25,6 @@ import soundfile
 from commands import breather
 
 PASSAGE = Path(__file__).parents[2] / "examples" / "passage.txt"
-# BreathPlanner.maxOnset and maxDebt: the lung signal is VC above the rest level (40 % VC).
-MAX_ONSET, MAX_DEBT = 0.2, 0.05
 
 
 def render(out: Path, *options: str, name: str = "passage") -> dict:
@@ -79,11 +77,12 @@ def test_breath_sound_amplitude_moves_the_breaths_in_db_steps(default_take, tmp_
 
 @pytest.mark.sclang
 @pytest.mark.tts
-def test_the_lung_keeps_within_the_speaking_range(default_take, tmp_path):
+def test_the_lung_keeps_within_the_speaking_range(default_take, tmp_path, facts):
+    # BreathPlanner.maxOnset and maxDebt: the lung signal is VC above the rest level (40 % VC).
     out, _ = default_take
     natural = lung(out)
-    assert natural.min() >= -MAX_DEBT - 1e-4, "never below 35 % VC"
-    assert natural.max() <= MAX_ONSET + 1e-4, "never above 60 % VC"
+    assert natural.min() >= -facts["maxDebt"] - 1e-4, "never below 35 % VC"
+    assert natural.max() <= facts["maxOnset"] + 1e-4, "never above 60 % VC"
     render(tmp_path / "paper", "--style", "paper")
     assert lung(tmp_path / "paper").min() >= -1e-4, "the paper's lung comes back to rest, never below"
 

@@ -1,9 +1,11 @@
 """The facts that cross the SuperCollider/Python boundary, held together.
 
-sclang prints what the class library says (tests/e2e/facts.scd): the protocol as
-BreatherProtocol defines it, the version, the model constants. Each is compared with the
-Python side's single definition (breather.protocol, the package's metadata, the parser's
-markers), so a change on one side that the other does not follow fails here.
+sclang prints what the class library says (tests/e2e/facts.scd, conftest's `facts`): the
+protocol as BreatherProtocol defines it, the version, the model constants, the sidecar's port,
+the frame rates, the take files' headers, the lung's top, where a sentence ends. Each is
+compared with the Python side's single definition (breather.protocol, the package's metadata,
+the parser's markers, breather.report, the viewer's page), so a change on one side that the
+other does not follow fails here.
 """
 
 from __future__ import annotations
@@ -12,21 +14,13 @@ import json
 from importlib import metadata
 
 import pytest
-from sclang import ROOT, run_script
+from test_blender_example import load_example
 from test_natural_render import PARAMS_HELP, help_presets
+from viewing import viewer_constant
 
-from breather import groups, protocol
+from breather import groups, protocol, report
 
 pytestmark = pytest.mark.sclang
-
-
-@pytest.fixture(scope="module")
-def facts() -> dict:
-    out = run_script(ROOT / "tests" / "e2e" / "facts.scd", {})
-    lines = [line for line in out.splitlines() if line.startswith("FACTS ")]
-    assert lines, f"sclang printed no facts:\n{out[-3000:]}"
-    found: dict = json.loads(lines[0][len("FACTS "):])
-    return found
 
 
 def test_both_sides_speak_the_same_protocol(facts: dict) -> None:
@@ -73,3 +67,37 @@ def test_the_mirror_values_are_one(facts: dict) -> None:
 def test_the_mirrors_formats_are_one(facts: dict) -> None:
     assert facts["mirror"] == protocol.describe_mirror()
     assert len(protocol.ARKIT_BLENDSHAPES) == len(set(protocol.ARKIT_BLENDSHAPES)) == 52
+
+
+def test_the_sidecars_default_port_is_one(facts: dict) -> None:
+    assert facts["sidecarDefaultPort"] == protocol.DEFAULT_PORT
+
+
+def test_the_frame_rates_are_one(facts: dict) -> None:
+    assert facts["defaultFrameRate"] == protocol.DEFAULT_FRAME_RATE
+    assert facts["maxFrameRate"] == protocol.MAX_FRAME_RATE
+
+
+def test_the_take_files_are_read_as_they_are_written(facts: dict, tmp_path) -> None:
+    assert facts["timelineHeader"] == "\t".join(report.TIMELINE_COLUMNS) + "\n"
+    assert facts["framesTsvColumns"] == report.FRAMES_TSV_COLUMNS
+    info = tmp_path / "info.tsv"
+    info.write_text(facts["infoText"])
+    assert list(report.read_info(info)) == [report.INFO_FRAME_RATE, report.INFO_SAMPLE_RATE]
+    assert report.frame_rate(info) == protocol.DEFAULT_FRAME_RATE
+
+
+def test_the_lung_is_drawn_and_keyed_up_to_the_largest_breath(facts: dict) -> None:
+    assert viewer_constant("LUNG_TOP") == facts["lungTop"]
+    assert load_example().LUNG_TOP == facts["lungTop"]
+
+
+def test_the_planner_pauses_where_the_parser_ends_a_sentence(facts: dict) -> None:
+    assert set(facts["sentenceBreaks"]) == groups.SENTENCE_MARKS
+    # "..." breaks as ".", "…" as itself: both a sentence's pause; a dash is none.
+    for text, expected in [("He waited and waited... then he left the house.", "."),
+                           ("He waited and waited… then he left the house.", "…"),
+                           ("He waited and waited - then he left the house.", "-")]:
+        first = groups.breath_groups(text, 5.0, 10.0, style="reading")[0]
+        assert first.brk == expected, (text, first)
+        assert (first.brk in facts["sentenceBreaks"]) == (expected != "-"), text

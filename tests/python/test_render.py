@@ -16,11 +16,12 @@ import pytest
 import soundfile
 from commands import breather
 
+from breather.protocol import DEFAULT_FRAME_RATE
+
 ROOT = Path(__file__).parents[2]
 TEXT = ("Hello there. I was wondering_ whether you could help me find the railway station, "
         "because I seem to have lost my way in the rain. Thank you, you are very kind.")
 BLOCK = 64 / 48000
-FRAME_RATE = 60  # BreatherRender's default frameRate
 # A row of NAME-frames.csv, live or offline: time, state name, six values, frame counter.
 FRAME_ROW = re.compile(r"\d+\.\d{6},(idle|inspiration|expiration|hold)(,-?\d+\.\d{6}){6},\d+")
 
@@ -60,7 +61,7 @@ def test_a_render_writes_the_four_files(rendered):
 
 @pytest.mark.sclang
 @pytest.mark.tts
-def test_speech_starts_exactly_on_its_expiration(rendered):
+def test_speech_starts_exactly_on_its_expiration(rendered, facts):
     """0 samples off: the first voiced sample of each group is the first sample of its ramp."""
     stems, rate = soundfile.read(str(rendered / "line-stems.wav"), dtype="float32", always_2d=True)
     lung, speech = stems[:, 2], stems[:, 3]
@@ -79,7 +80,7 @@ def test_speech_starts_exactly_on_its_expiration(rendered):
         one_block = b["volume"] / (b["speech_end"] - b["speech_start"]) * 64 / rate
         bottom = lung[end:end + rate // 10].min()
         assert lung[end - 64] > lung[end] and lung[end] <= bottom + one_block + 1e-6, (lung[end], bottom, one_block)
-        assert bottom >= -0.05 - 1e-6, "never below 35 % VC (BreathPlanner.maxDebt)"
+        assert bottom >= -facts["maxDebt"] - 1e-6, "never below 35 % VC (BreathPlanner.maxDebt)"
 
 
 @pytest.mark.sclang
@@ -89,7 +90,7 @@ def test_frames_fall_at_exact_frame_times(rendered):
     times = [float(r.split(",")[0]) for r in rows]
     frames = [int(r.split(",")[-1]) for r in rows]
     assert frames == list(range(1, len(frames) + 1))
-    assert all(abs(t - (f - 1) / FRAME_RATE) < 1e-6 for t, f in zip(times, frames, strict=True))
+    assert all(abs(t - (f - 1) / DEFAULT_FRAME_RATE) < 1e-6 for t, f in zip(times, frames, strict=True))
     assert all(FRAME_ROW.fullmatch(r) for r in rows)
 
 

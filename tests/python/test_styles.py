@@ -161,6 +161,23 @@ def test_every_style_tiles_every_text(text: str, budget: float, style: str, lang
         assert index.next_group(g.start, budget, 2 * budget, style) == g
 
 
+@pytest.mark.parametrize("between, expected", [(" - ", "-"), (" – ", "—"), (" — ", "—"), ("... ", "."),
+                                               ("… ", "…"), (". ", ".")])
+def test_a_dash_breaks_apart_from_words_and_an_ellipsis_ends_a_sentence(between: str, expected: str) -> None:
+    """As python/PROTOCOL.md says of `break`; the planner pauses after the sentence marks."""
+    text = f"He waited and waited{between}then he left the house."
+    first = breath_groups(text, 5.0, 10.0, style="reading")[0]
+    assert first.text == f"He waited and waited{between}" and first.brk == expected, first
+    assert (first.brk in groups.SENTENCE_MARKS) == ("." in between or "…" in between)
+
+
+def test_a_dash_inside_a_word_is_no_break() -> None:
+    for text in ("He was a well-known writer who lived alone.", "He waited and waited—then he left the house."):
+        for style in STYLES:
+            found = breath_groups(text, 3.0, 6.0, ("-", "–", "—", ".", "_"), style=style)
+            assert not [g for g in found if g.text.rstrip()[-1] in "-—"], (style, found)
+
+
 def test_unknown_styles_are_refused() -> None:
     with pytest.raises(ValueError, match="paper, reading, spontaneous"):
         breath_groups("Some text.", style="poetry")

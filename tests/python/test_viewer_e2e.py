@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 from commands import breather
 from sclang import run_mirrored
-from viewing import chromium, tool, viewer_page
+from viewing import chromium, tool, viewer_constant, viewer_page
 
 pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts, pytest.mark.browser]
 
@@ -101,10 +101,10 @@ def test_the_page_shows_the_frames_the_receiver_saw(live):
 
 
 def test_the_chest_follows_the_lung(live):
-    samples = [s for _, s in live["samples"]]
+    samples, top = [s for _, s in live["samples"]], viewer_constant("LUNG_TOP")
     for s in samples:
         assert s["chestRx"] == pytest.approx(44 + 18 * min(max(s["thorax"], 0), 4), abs=0.01)
-        assert s["level"] == pytest.approx(250 * min(max(s["lung"] / 0.4, 0), 1), abs=0.01)
+        assert s["level"] == pytest.approx(250 * min(max(s["lung"] / top, 0), 1), abs=0.01)
     lungs, widths = [s["lung"] for s in samples], [s["chestRx"] for s in samples]
     assert max(widths) - min(widths) > 3, "the chest visibly grows and shrinks"
     assert statistics.correlation(lungs, widths) > 0.95

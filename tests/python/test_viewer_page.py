@@ -14,7 +14,7 @@ from urllib.parse import urlsplit
 
 import pytest
 from commands import breather
-from viewing import Tool, bundle, chromium, frame, group, message, state, viewer_page, wait_until
+from viewing import Tool, bundle, chromium, frame, group, message, state, viewer_constant, viewer_page, wait_until
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 from websockets.typing import Origin
@@ -81,6 +81,7 @@ def test_a_plain_frame_is_drawn_at_once_and_a_tagged_one_at_its_tag(page, viewer
 
 @pytest.mark.browser
 def test_the_drawing_follows_the_frame(page, viewer):
+    top = viewer_constant("LUNG_TOP")
     for counter, lung, neck, mouth, nostril, st in [(1, 0.0, 0.0, 0.0, 0.0, State.IDLE),
                                                     (2, 0.3, 4.5, 0.1, 0.8, State.INSPIRATION),
                                                     (3, 0.12, 1.8, 0.6, 0.0, State.EXPIRATION)]:
@@ -90,7 +91,7 @@ def test_the_drawing_follows_the_frame(page, viewer):
         assert f["lung"] == pytest.approx(lung, abs=1e-6) and f["state"] == st.label
         assert float(svg_attr(page, "draw", "chest", "rx")) == pytest.approx(44 + 18 * f["thorax"], abs=0.01)
         assert float(svg_attr(page, "draw", "belly", "rx")) == pytest.approx(40 + 18 * f["abdomen"], abs=0.01)
-        assert float(svg_attr(page, "draw", "lung-level", "height")) == pytest.approx(250 * lung / 0.4, abs=0.01)
+        assert float(svg_attr(page, "draw", "lung-level", "height")) == pytest.approx(250 * lung / top, abs=0.01)
         angle, *pivot = svg_attr(page, "draw", "head", "transform").removeprefix("rotate(").rstrip(")").split()
         assert float(angle) == pytest.approx(-neck, abs=0.01) and pivot == ["150", "122"], "pitched up: anticlockwise"
         assert float(svg_attr(page, "draw", "mouth", "ry")) == pytest.approx(0.8 + 10 * mouth, abs=0.01)

@@ -22,9 +22,18 @@ from commands import BREATHER
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
+from breather import viewer
 from breather.protocol import MIRROR_VALUES, State, mirror_address
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def viewer_constant(name: str) -> float:
+    """A number the viewer's page defines (``const NAME = 0.4;`` in viewer.js)."""
+    script = viewer.load_assets()["viewer.js"].decode("utf-8")
+    found = re.search(rf"^\s*const {name} = ([-+0-9.e]+);", script, flags=re.MULTILINE)
+    assert found, f"viewer.js defines no number {name}"
+    return float(found.group(1))
 
 
 def message(address: str, *args: Any) -> bytes:

@@ -153,6 +153,18 @@ TestBreathPlanner : UnitTest {
 		this.assertEquals(this.at(control, \phase), BreatherProtocol.stateCode(\idle), "and the state is idle");
 	}
 
+	test_aSentenceEndsAtAnEllipsisAsAtAPeriod {
+		var pause = { |break| BreathPlanner.pauseAfter((break: break), low) };
+		low[\style] = \reading;
+		[".", "!", "?", "…"].do { |break|
+			this.assertEquals(pause.(break), BreathPlanner.sentencePause, "% ends a sentence".format(break))
+		};
+		this.assertEquals(pause.("\n"), BreathPlanner.paragraphPause, "a paragraph pauses longer");
+		[",", ";", "—", "-", "word", "end"].do { |break| this.assertEquals(pause.(break), 0, "% does not pause".format(break)) };
+		low[\style] = \paper;
+		this.assertEquals(pause.("…"), 0, "the paper's style pauses nowhere");
+	}
+
 	test_quietBreathingIsSlowerAndLongerOnTheInBreathThanSpeech {
 		var tidal = BreathPlanner.tidalPlan(low), speech = this.plan(3);
 		this.assert(tidal[\period] > 3, "a quiet breath takes seconds (% s)".format(tidal[\period]));

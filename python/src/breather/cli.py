@@ -29,9 +29,11 @@ from breather import keys as keyframes
 from breather.plotting import PLOT_MISSING, can_plot
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
+    DEFAULT_PORT,
     DEFAULT_RATE,
     DEFAULT_SEED,
     DEFAULT_STYLE,
+    MAX_FRAME_RATE,
     MAX_SEED,
     STYLES,
     URGENCY_FACTOR,
@@ -78,7 +80,7 @@ _fixed_port = _checked(int, lambda x: 0 < x < 65536, "a port number (1..65535)")
 _count = _checked(int, lambda x: 1 <= x <= 64, "between 1 and 64")
 _lookahead = _checked(int, lambda x: 0 <= x <= 64, "between 0 and 64")
 _seed = _checked(int, lambda x: 0 <= x <= MAX_SEED, f"a whole number 0..{MAX_SEED}")
-_fps = _checked(float, lambda x: 0 < x <= 1000, "a frame rate (above 0, up to 1000)")
+_fps = _checked(float, lambda x: 0 < x <= MAX_FRAME_RATE, f"a frame rate (above 0, up to {MAX_FRAME_RATE})")
 
 
 def _markers(value: str) -> tuple[str, ...]:
@@ -148,7 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     serve = commands.add_parser("serve", help="answer SuperCollider over OSC")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-    serve.add_argument("--port", type=_port, default=57140, help="UDP port, 0 for any free one (default 57140)")
+    serve.add_argument("--port", type=_port, default=DEFAULT_PORT,
+                       help=f"UDP port, 0 for any free one (default {DEFAULT_PORT})")
     serve.add_argument("--parent-pid", type=int, default=None, metavar="PID",
                        help="exit when this process (the sclang that started us) is gone")
     serve.add_argument("--tts-workers", type=_count, default=2, metavar="N", help="TTS processes (default 2)")
@@ -251,7 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "come along as markers (JSON). examples/blender_import_breath.py keys a Blender rig from the JSON.")
     keys.add_argument("take", metavar="TAKE", help="take.jsonl (breather record) or NAME-frames.csv")
     keys.add_argument("--fps", type=_fps, default=24.0, metavar="F",
-                      help="frames per second of the keys: 24, 25, 30, 50, 60 or any up to 1000 (default 24)")
+                      help=f"frames per second of the keys: 24, 25, 30, 50, 60 or any up to {MAX_FRAME_RATE} "
+                           "(default 24)")
     keys.add_argument("--format", choices=list(keyframes.FORMATS), default="json", help="json (default) or csv")
     keys.add_argument("--clock", choices=list(keyframes.CLOCKS), default="tag",
                       help="a recording's timeline: tag (time tags, arrival when none; default) or mirror "

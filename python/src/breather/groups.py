@@ -97,7 +97,7 @@ The constants and why:
   the breath and sounds like a gasp; only a paragraph end makes it worthwhile.
 
 The ``break`` of a group in these styles names what it broke at: the punctuation (``.``,
-``!``, ``?``, ``…``, ``;``, ``:``, ``—``, ``,``; ``)`` for a closing bracket, ``"`` for a closing
+``!``, ``?``, ``…``, ``;``, ``:``, ``—``, ``-``, ``,``; ``)`` for a closing bracket, ``"`` for a closing
 quote), ``\n`` for a paragraph end, a marker, ``_``, ``clause`` before a clause word, ``word``
 or ``end``. A break other than ``word``, ``clause`` and ``end`` is at punctuation.
 
@@ -160,7 +160,10 @@ SHORT_SHARE = 0.3  # a group shorter than this share of the budget...
 SHORT_COST = 1.0  # ...costs this much more, unless it ends a paragraph
 SPONTANEOUS_BUDGET_FACTOR = 1.3  # spontaneous breath groups are longer than read ones
 SPONTANEOUS_OFF_BOUNDARY = 0.20  # the share of spontaneous breaths at a plain word boundary
-_SENTENCE_MARKS = frozenset(".!?…")
+# What ends a sentence, and so the breaks after which a character waits BreathPlanner.sentencePause
+# before breathing (its sentenceBreaks; held together by tests/python/test_protocol_sc.py). "…"
+# is one: a reader pauses at a trailing-off at least as long as at a period, and "..." breaks as ".".
+SENTENCE_MARKS = frozenset(".!?…")
 _CLAUSE_MARKS = frozenset(";:—–-")
 _BRACKET_CLOSERS = frozenset(")]}）］｝」』】〕〉》〗〙")
 _QUOTE_CLOSERS = frozenset("\"”»〟＂")  # not "'" or "’", which end words as apostrophes too
@@ -410,7 +413,7 @@ class TextIndex:
     def _punctuation_strength(self, token: str, i: int) -> int:
         bare = token.rstrip(_CLOSERS)
         last = MARKER_EQUIVALENTS.get(bare[-1:], bare[-1:])
-        if last in _SENTENCE_MARKS:
+        if last in SENTENCE_MARKS:
             if last == "." and self._is_abbreviation(bare, i):
                 return WORD
             return SENTENCE

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from breather.protocol import State
+from breather.protocol import MAX_FRAME_RATE, State
 
 FORMAT = "breather-keys"
 VERSION = 1
@@ -201,8 +201,8 @@ def resample(track: Track, origin: float, fps: float) -> list[dict[str, Any]]:
 
 def keyframes(tracks: dict[str, Track], fps: float, clock: str = "tag", source: str = "") -> dict[str, Any]:
     """The keys document (the module's JSON) of a take's tracks."""
-    if not (0 < fps <= 1000 and math.isfinite(fps)):
-        raise KeysError(f"fps {fps} is not a positive number up to 1000")
+    if not (0 < fps <= MAX_FRAME_RATE and math.isfinite(fps)):
+        raise KeysError(f"fps {fps} is not a positive number up to {MAX_FRAME_RATE}")
     tracks = {name: track for name, track in tracks.items() if track.times}
     if not tracks:
         raise KeysError("there are no frames to key")

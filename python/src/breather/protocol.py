@@ -78,6 +78,11 @@ class RequestError(Exception):
         self.code = code
 
 
+# `breather serve`'s port when none is given: BreatherSidecar.defaultPort, the one sclang asks
+# when given none, clear of scsynth's 57110 and sclang's 57120 (tests/python/test_protocol_sc.py
+# holds the two together).
+DEFAULT_PORT = 57140
+
 # The largest text the service takes (the pong tells clients). A long novel is 1 or 2 MB;
 # the bound keeps one text and its breath-group index within a few hundred MB of memory.
 MAX_TEXT_BYTES = 16 * 1024 * 1024
@@ -329,6 +334,11 @@ DEFAULT_RATE = 175  # words per minute: espeak-ng's default, prosodyRate 1
 # server acts (events) or the values are heard (frames), and a plain message means "now".
 # The tools that read a mirror (``breather.mirror``: view, record, keys) take these tables.
 MIRROR_PREFIX = "/breather"
+# Frames a second of the mirror and of a take's frames: BreatherRig's defaultFrameRate unless asked,
+# and at most its maxFrameRate (Breather.frameRate_ refuses more); keys (`breather keys --fps`)
+# finer than that would interpolate between frames and add nothing.
+DEFAULT_FRAME_RATE = 60
+MAX_FRAME_RATE = 1000
 MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state")
 # /breather/<name>/frame: the counter, the frame's time (seconds since the character started,
 # on the events' clock: its bundle's time tag less the character's latency), then the seven

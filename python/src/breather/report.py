@@ -55,8 +55,13 @@ from breather import stats
 from breather.plotting import PLOT_MISSING
 from breather.protocol import MIRROR_VALUES, state_label
 
-# The columns of demo.scd's frames.tsv, as it writes them.
-FRAMES_TSV_COLUMNS = ["frame", "time", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state"]
+# The take files SuperCollider writes, as BreatherRender says (its framesTsvColumns, timelineHeader
+# and infoText; tests/python/test_protocol_sc.py holds the two sides together): the columns of
+# demo.scd's frames.tsv and of timeline.tsv, and the keys of info.tsv.
+FRAMES_TSV_COLUMNS = ["frame", "time", *MIRROR_VALUES]
+TIMELINE_COLUMNS = ["index", "start", "end", "inspiration_start", "inspiration_end", "speech_start", "speech_end",
+                    "volume", "status"]
+INFO_FRAME_RATE, INFO_SAMPLE_RATE = "frameRate", "sampleRate"
 
 
 class Frame(NamedTuple):
@@ -247,7 +252,10 @@ class Take:
 
 
 def read_timeline(path: Path) -> list[dict[str, Any]]:
-    rows = list(csv.DictReader(path.read_text().splitlines(), delimiter="\t"))
+    lines = path.read_text().splitlines()
+    if not lines or lines[0].split("\t") != TIMELINE_COLUMNS:
+        raise ReportError(f"{path} does not start with the header {chr(9).join(TIMELINE_COLUMNS)!r}")
+    rows = list(csv.DictReader(lines, delimiter="\t"))
     return [{k: (v if k == "status" else float(v)) for k, v in row.items()} for row in rows]
 
 
@@ -270,15 +278,15 @@ def read_info(path: Path) -> dict[str, str]:
 
 def frame_rate(info_path: Path) -> float:
     """The frames per second of an offline render, from its ``info.tsv``."""
-    value = read_info(info_path).get("frameRate")
+    value = read_info(info_path).get(INFO_FRAME_RATE)
     if value is None:
-        raise ReportError(f"{info_path} gives no frameRate")
+        raise ReportError(f"{info_path} gives no {INFO_FRAME_RATE}")
     try:
         rate = float(value)
     except ValueError:
         rate = math.nan
     if not 0 < rate < math.inf:
-        raise ReportError(f"{info_path}: frameRate {value!r} is not a positive number")
+        raise ReportError(f"{info_path}: {INFO_FRAME_RATE} {value!r} is not a positive number")
     return rate
 
 

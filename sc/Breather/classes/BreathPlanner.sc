@@ -50,8 +50,10 @@ BreathPlanner {
 	// keeps lengthInspiration; 1 s gets a catch-breath of 0.66 of it, 8 s up to 1.6 times it.
 	classvar <inspirationFloor = 0.5, <inspirationPerSecond = 0.16, <inspirationRange = #[0.5, 1.6];
 	// A pause after a sentence and after a paragraph before the next breath (natural styles),
-	// as readers take at those boundaries.
-	classvar <sentencePause = 0.15, <paragraphPause = 0.4;
+	// as readers take at those boundaries. A sentence ends at the breaks sentenceBreaks: the
+	// parser's sentence marks (breather.groups.SENTENCE_MARKS), "…" among them, as a reader
+	// pauses at a trailing-off at least as long as at a period ("..." breaks as ".").
+	classvar <sentencePause = 0.15, <paragraphPause = 0.4, <sentenceBreaks = #[".", "!", "?", "…"];
 	// Quiet breathing: about 40% of each cycle inspiring (physiology.md, against 10% in speech).
 	classvar <tidalInShare = 0.4;
 	// Air debt (natural styles): a group starts at most maxOnset above rest (60% VC), ends at
@@ -157,7 +159,7 @@ BreathPlanner {
 		if(this.isPaper(low)) { ^0 };
 		^case
 		{ group[\break] == "\n" } { paragraphPause }
-		{ [".", "!", "?"].includesEqual(group[\break] ? "") } { sentencePause }
+		{ sentenceBreaks.includesEqual(group[\break] ? "") } { sentencePause }
 		{ 0 }
 	}
 

@@ -409,8 +409,8 @@ Breather {
 	frameRate { ^rig.frameRate }
 
 	frameRate_ { |rate|
-		if(rate.isNumber.not or: { rate <= 0 } or: { rate > 1000 }) {
-			Error("Breather.frameRate: give frames per second, 0 < rate <= 1000, not %".format(rate)).throw
+		if(rate.isNumber.not or: { rate <= 0 } or: { rate > BreatherRig.maxFrameRate }) {
+			Error("Breather.frameRate: give frames per second, 0 < rate <= %, not %".format(BreatherRig.maxFrameRate, rate)).throw
 		};
 		rig.frameRate = rate;
 		if(this.ready) { this.prRestartMirror };

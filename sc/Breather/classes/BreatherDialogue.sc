@@ -24,13 +24,14 @@ character a folder of its name with text.txt (its turns joined by line breaks), 
 text. `breather render --dialogue` turns them into the take's files.
 */
 BreatherDialogue {
-	var <turns, <cast, <dir, <sidecarPort, <>overlap = 0, <>frameRate = 60;
+	var <turns, <cast, <dir, <sidecarPort, <>overlap = 0, <>frameRate;
 	var <names, <renders, <>onGroup, <>onPhase, <>releaseSidecarEarly = false, <failedToWrite = false;
 
 	*new { |turns, cast, dir, sidecarPort| ^super.newCopyArgs(turns, cast, dir, sidecarPort).init }
 
 	init {
 		var before = 0;
+		frameRate = BreatherRig.defaultFrameRate;
 		if(turns.isKindOf(SequenceableCollection).not or: { turns.isEmpty }) {
 			Error("BreatherDialogue: give a list of [name, text] turns, not %".format(turns.asCompileString)).throw
 		};

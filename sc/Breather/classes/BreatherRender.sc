@@ -27,7 +27,7 @@ BreatherRender {
 	// Buffers for the groups' speech, taken in turn (BreatherSpeechBuffers): a group's is held
 	// from just before its inspiration to just after its speech, so a few are ever in use.
 	classvar <speechBuffers = 64;
-	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate = 60, <style;
+	var <text, <dir, <params, <sidecar, <>voice = "", <>markers = "", <>lang = "", <>stems = false, <>frameRate, <style;
 	var <seed, <breathSounds, <>onGroup, <>onPhase, <>releaseSidecarEarly = false;
 	// Which of a character's texts this is (the budget's variation is keyed by it): 0 for a
 	// take of one text, the turn's number among the character's for BreatherDialogue.
@@ -38,7 +38,7 @@ BreatherRender {
 		if(text.isKindOf(String).not) { Error("BreatherRender: give a String, not %".format(text.class.name)).throw };
 		if(dir.isKindOf(String).not) { Error("BreatherRender: give a folder path").throw };
 		^super.newCopyArgs(text, dir, BreathParams.from(params), BreatherSidecar.forPort(sidecarPort))
-			.style_(BreatherProtocol.defaultStyle).seed_(BreathVariation.defaultSeed)
+			.style_(BreatherProtocol.defaultStyle).seed_(BreathVariation.defaultSeed).frameRate_(BreatherRig.defaultFrameRate)
 	}
 
 	style_ { |name| style = BreatherProtocol.checkStyle(name) }
@@ -329,9 +329,14 @@ BreatherRender {
 			[e[\end]] ++ BreathPlanner.idleMessages(ids)]
 	}
 
+	// The take files the Python package reads (breather.report, with the same headers; held
+	// together by tests/python/test_protocol_sc.py): info.tsv, timeline.tsv, and the frames.tsv
+	// of a take in real time (demo.scd).
 	*infoText { |frameRate| ^"frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate) }
 
 	*timelineHeader { ^"index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n" }
+
+	*framesTsvColumns { ^["frame", "time"] ++ BreatherMirror.valueNames }
 
 	// timeline.tsv: its header and a row for each group, the byte offsets moved by `shift`.
 	timelineText { |header = true, shift = 0|

@@ -21,7 +21,7 @@ BreatherRig {
 	var <server, <controlBus, <speechBus, <takes, <parallel, <group, <players, <control, <mirrorSynth;
 	// Where the sound goes: `out` (the first of two channels), or breath and speech apart
 	// (`breathOut`, `speechOut`, nil to follow `out`), at `pan` (-1..1).
-	var <>frameRate = 60, <>out = 0, <>breathOut, <>speechOut, <>pan = 0, <startedAt, nodeIDs;
+	var <>frameRate, <>out = 0, <>breathOut, <>speechOut, <>pan = 0, <startedAt, nodeIDs;
 
 	// What a character takes at most besides its buses: its 4 nodes and its players (a
 	// breath and a speech, and one of each fading out); its speech buffers (the group
@@ -34,8 +34,12 @@ BreatherRig {
 	// busy for longer than it holds: 26 ms of 128 characters' frames, and with a frame a
 	// /synced or a /b_info a character waits for. TCP's buffer grows, and nothing is dropped.
 	classvar <udpCharacters = 16;
+	// Mirror frames a second: 60 unless asked (a display's refresh rate, and a game's), up to
+	// maxFrameRate (a frame a millisecond; Breather.frameRate_ refuses more). The Python package
+	// holds the same (breather.protocol), and tests/python/test_protocol_sc.py compares them.
+	classvar <defaultFrameRate = 60, <maxFrameRate = 1000;
 
-	*new { |server| ^super.newCopyArgs(server) }
+	*new { |server| ^super.newCopyArgs(server).frameRate_(defaultFrameRate) }
 
 	// Audio bus channels a character takes: its control signals and its speech.
 	*audioChannels { ^BreatherMirror.valueNames.size + 1 }

@@ -15,6 +15,9 @@ sidecar's limit arrive whole, with no pieces to lose and no checksum to compute 
 clock. A sidecar of another version than the class library is refused with a clear message.
 */
 BreatherSidecar {
+	// defaultPort: the sidecar asked when none is given, clear of scsynth's 57110 and sclang's
+	// 57120; `breather serve` takes it by default (breather.protocol.DEFAULT_PORT, held to it by
+	// tests/python/test_protocol_sc.py).
 	classvar <all, <>executable, <>extraArgs, <>defaultPort = 57140;
 	// Request ids are drawn from 1..maxId: positive int32s.
 	classvar maxId = 2147483647;

@@ -28,7 +28,7 @@ Routine {
 	buf.write(work +/+ "demo.wav", "wav", "int16", 0, 0, true);
 	s.sync;
 	frames = File(work +/+ "frames.tsv", "w");
-	frames.write((["frame", "time"] ++ BreatherMirror.valueNames).join($\t) ++ "\n");
+	frames.write(BreatherRender.framesTsvColumns.join($\t) ++ "\n");
 	t = Main.elapsedTime;
 	recStart = t - b.epoch;
 	recorder = Synth.basicNew(\breatherRecord, s);
@@ -54,7 +54,7 @@ Routine {
 	b.mirror.removeDependant(watcher);
 	frames.close;
 	file = File(work +/+ "timeline.tsv", "w");
-	file.write("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n");
+	file.write(BreatherRender.timelineHeader);
 	b.history.do { |g, i|
 		file.write([i, g[\start], g[\end], g[\inspiration] - recStart, g[\time] - recStart, g[\time] - recStart,
 			g[\time] + g[\duration] - recStart, g[\volume], g[\status]].collect { |x|

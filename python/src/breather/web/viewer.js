@@ -21,7 +21,11 @@
   const TRACE_SECONDS = 6;
   const SUBTITLE_AFTER_MS = 600;  // a group's text stays this long after its speech ends
   const PING_EVERY_MS = 2000;
-  const LUNG_FULL = 0.4;      // the lung at a full breath (share of vital capacity): the top of the bar
+  // The top of the lung's bar: the largest breath the planner takes (share of vital capacity
+  // above rest: BreathPlanner.volumeRange[1], the lung's maximum in the mirror's value specs;
+  // held to it by tests/python/test_protocol_sc.py). Not BreatherMapping.fullBreath (0.2),
+  // the speech breath that moves thorax, abdomen and neck to their largest.
+  const LUNG_TOP = 0.4;
 
   const dict = () => Object.create(null);  // no prototype: a name such as "__proto__" is just a key
   const breather = window.breather = {
@@ -200,7 +204,7 @@
     p.nostril.setAttribute("rx", (1.5 + 4 * clamp(f.nostril, 0, 1)).toFixed(2));
     p.nostril.setAttribute("ry", (1.2 + 2 * clamp(f.nostril, 0, 1)).toFixed(2));
     p.mouth.setAttribute("ry", (0.8 + 10 * clamp(f.mouth, 0, 1)).toFixed(2));
-    const level = 250 * clamp(f.lung / LUNG_FULL, 0, 1);
+    const level = 250 * clamp(f.lung / LUNG_TOP, 0, 1);
     p.level.setAttribute("height", level.toFixed(2));
     p.level.setAttribute("y", (320 - level).toFixed(2));
     const state = typeof f.state === "string" ? f.state.slice(0, 20) : "";
@@ -210,7 +214,7 @@
     c.trace.push([f.time, f.lung]);
     while (c.trace.length > 1 && (f.time - c.trace[0][0] > TRACE_SECONDS || c.trace[0][0] > f.time)) c.trace.shift();
     p.trace.setAttribute("points", c.trace.map(([t, l]) =>
-      `${(340 - (f.time - t) / TRACE_SECONDS * 280).toFixed(1)},${(376 - 28 * clamp(l / LUNG_FULL, 0, 1)).toFixed(1)}`).join(" "));
+      `${(340 - (f.time - t) / TRACE_SECONDS * 280).toFixed(1)},${(376 - 28 * clamp(l / LUNG_TOP, 0, 1)).toFixed(1)}`).join(" "));
     p.readout.textContent =
       `#${f.counter}  t ${f.time.toFixed(2)} s  lung ${f.lung.toFixed(3)}  neck ${f.neck.toFixed(1)}°\n` +
       `thorax ${f.thorax.toFixed(2)}  abdomen ${f.abdomen.toFixed(2)}  nostril ${f.nostril.toFixed(2)}  mouth ${f.mouth.toFixed(2)}`;
