@@ -27,8 +27,9 @@ from sclang import ROOT, start_sclang
 
 from breather.clients.mirror import timed_messages
 from breather.offline.takes import free_port
+from breather.protocol import DEFAULT_FRAME_RATE
 
-RATE = 60  # frames a second, the mirror's default
+RATE = DEFAULT_FRAME_RATE  # frames a second, the mirror's default
 RECEIVE_BUFFER = 32 * 1024 * 1024  # 128 characters' frames for a second or more, should this thread stall
 
 

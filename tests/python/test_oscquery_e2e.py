@@ -26,6 +26,8 @@ from breather.clients.oscquery import SERVICE_TYPE
 from breather.offline.takes import free_port
 from breather.protocol import MIRROR_FORMAT_EVENTS, MIRROR_VALUES, State, mirror_address
 
+pytestmark = [pytest.mark.realtime, pytest.mark.sclang, pytest.mark.tts]
+
 TEXT = "The lighthouse keeper woke before dawn. He climbed the narrow stairs and wiped the lenses."
 NAME = "e2e"
 

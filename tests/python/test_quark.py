@@ -9,11 +9,16 @@ import subprocess
 from importlib import metadata
 from pathlib import Path
 
+import pytest
 from sclang import ROOT
 
 from breather.offline.takes import sclang_env
 
+pytestmark = pytest.mark.sclang
+
 QUARK = ROOT / "sc" / "Breather"
+# quark-check.scd's line for a whole class library and nothing else from the installed folder.
+EXPECTED = "CHECK breather true version {version} synthdefs 7 sounds true tests 0 outside 0"
 
 
 def _sclang(config: Path, script: str, env: dict[str, str]) -> str:
@@ -46,8 +51,7 @@ def test_quarks_install_of_the_checkout(tmp_path: Path) -> None:
     assert _line(out, "QUARK") == f"QUARK Breather {metadata.version('breather')}"
 
     out = _install(tmp_path, QUARK)
-    version = metadata.version("breather")
-    assert _line(out, "CHECK") == f"CHECK breather true version {version} synthdefs 7 sounds true tests 0 outside 0"
+    assert _line(out, "CHECK") == EXPECTED.format(version=metadata.version("breather"))
 
 
 def test_quarks_install_of_a_clone_of_the_repository(tmp_path: Path) -> None:
@@ -59,6 +63,5 @@ def test_quarks_install_of_a_clone_of_the_repository(tmp_path: Path) -> None:
     shutil.copytree(ROOT, clone, symlinks=True,
                     ignore=shutil.ignore_patterns(".git", ".venv", "out", "__pycache__", "*.egg-info", ".*_cache"))
     out = _install(tmp_path, clone)
-    version = metadata.version("breather")
-    assert _line(out, "CHECK") == f"CHECK breather true version {version} synthdefs 7 sounds true tests 0 outside 0", out
+    assert _line(out, "CHECK") == EXPECTED.format(version=metadata.version("breather")), out
     assert _line(out, "SOUNDS") == f"SOUNDS {clone / 'sounds' / 'breaths'}"

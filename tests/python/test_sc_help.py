@@ -36,6 +36,6 @@ def test_each_class_has_help_for_every_method(name: str, path: Path) -> None:
     assert help_file.is_file(), f"{name} ({path.relative_to(QUARK)}) has no {help_file.name}"
     entries = {n.strip() for line in _ENTRY.findall(help_file.read_text(encoding="utf-8")) for n in line.split(",")}
     methods = set(_METHOD.findall(path.read_text(encoding="utf-8")))
-    missing = sorted(m for m in methods
-                     if not m.startswith("pr") and m not in UNDOCUMENTED and m not in entries and m.rstrip("_") not in entries)
+    public = {m for m in methods if not m.startswith("pr") and m not in UNDOCUMENTED}
+    missing = sorted(m for m in public if m not in entries and m.rstrip("_") not in entries)
     assert not missing, f"{help_file.name} lacks {missing}"

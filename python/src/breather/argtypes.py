@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-from breather.protocol import MAX_SEED, check_style
+from breather.protocol import MAX_FRAME_RATE, MAX_SEED, check_style
 from breather.sidecar import groups, syllables
 
 
@@ -35,7 +35,7 @@ fixed_port = checked(int, lambda x: 0 < x < 65536, "a port number (1..65535)")
 count = checked(int, lambda x: 1 <= x <= 64, "between 1 and 64")
 lookahead = checked(int, lambda x: 0 <= x <= 64, "between 0 and 64")
 seed = checked(int, lambda x: 0 <= x <= MAX_SEED, f"a whole number 0..{MAX_SEED}")
-fps = checked(float, lambda x: 0 < x <= 1000, "a frame rate (above 0, up to 1000)")
+fps = checked(float, lambda x: 0 < x <= MAX_FRAME_RATE, f"a frame rate (above 0, up to {MAX_FRAME_RATE})")
 
 
 def markers(value: str) -> tuple[str, ...]:

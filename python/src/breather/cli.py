@@ -31,9 +31,11 @@ from breather.offline import batch, progress, takes
 from breather.offline.plotting import PLOT_MISSING, can_plot
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
+    DEFAULT_PORT,
     DEFAULT_RATE,
     DEFAULT_SEED,
     DEFAULT_STYLE,
+    MAX_FRAME_RATE,
     MAX_SEED,
     STYLES,
     URGENCY_FACTOR,
@@ -107,7 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
     serve = commands.add_parser("serve", help="answer SuperCollider over OSC")
     serve.set_defaults(run=_run_serve)
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
-    serve.add_argument("--port", type=argtypes.port, default=57140, help="UDP port, 0 for any free one (default 57140)")
+    serve.add_argument("--port", type=argtypes.port, default=DEFAULT_PORT,
+                       help=f"UDP port, 0 for any free one (default {DEFAULT_PORT})")
     serve.add_argument("--parent-pid", type=int, default=None, metavar="PID",
                        help="exit when this process (the sclang that started us) is gone")
     serve.add_argument("--tts-workers", type=argtypes.count, default=2, metavar="N", help="TTS processes (default 2)")
@@ -218,7 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
     keys.set_defaults(run=_run_keys)
     keys.add_argument("take", metavar="TAKE", help="take.jsonl (breather record) or NAME-frames.csv")
     keys.add_argument("--fps", type=argtypes.fps, default=24.0, metavar="F",
-                      help="frames per second of the keys: 24, 25, 30, 50, 60 or any up to 1000 (default 24)")
+                      help=f"frames per second of the keys: 24, 25, 30, 50, 60 or any up to {MAX_FRAME_RATE} "
+                           "(default 24)")
     keys.add_argument("--format", choices=list(keyframes.FORMATS), default="json", help="json (default) or csv")
     keys.add_argument("--clock", choices=list(keyframes.CLOCKS), default="tag",
                       help="a recording's timeline: tag (time tags, arrival when none; default) or mirror "

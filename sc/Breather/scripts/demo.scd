@@ -28,7 +28,7 @@ Routine {
 	buf.write(work +/+ "demo.wav", "wav", "int16", 0, 0, true);
 	s.sync;
 	frames = File(work +/+ "frames.tsv", "w");
-	frames.write((["frame", "time"] ++ BreatherMirror.valueNames).join($\t) ++ "\n");
+	frames.write(BreatherRender.framesTsvColumns.join($\t) ++ "\n");
 	t = Main.elapsedTime;
 	recStart = t - b.epoch;
 	recorder = Synth.basicNew(\breatherRecord, s);

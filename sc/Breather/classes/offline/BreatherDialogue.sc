@@ -31,6 +31,7 @@ BreatherDialogue {
 
 	init {
 		var before = 0;
+		frameRate = BreatherRig.defaultFrameRate;
 		if(turns.isKindOf(SequenceableCollection).not or: { turns.isEmpty }) {
 			Error("BreatherDialogue: give a list of [name, text] turns, not %".format(turns.asCompileString)).throw
 		};

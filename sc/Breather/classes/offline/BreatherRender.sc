@@ -344,9 +344,14 @@ BreatherRender {
 			[e[\end]] ++ BreathPlanner.idleMessages(ids)]
 	}
 
+	// The take files the Python package reads (breather.report, with the same headers; held
+	// together by tests/python/test_protocol_sc.py): info.tsv, timeline.tsv, and the frames.tsv
+	// of a take in real time (demo.scd).
 	*infoText { |frameRate| ^"frameRate\t%\nsampleRate\t%\n".format(frameRate, sampleRate) }
 
 	*timelineHeader { ^"index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n" }
+
+	*framesTsvColumns { ^["frame", "time"] ++ BreatherMirror.valueNames }
 
 	// timeline.tsv: its header and a row for each group, the byte offsets moved by `shift`.
 	timelineText { |header = true, shift = 0|
