@@ -62,24 +62,14 @@ Breather {
 
 	// The quark (sc/Breather; this file is its classes/character/Breather.sc), and the checkout.
 	*quarkDir { ^this.filenameSymbol.asString.dirname.dirname.dirname }
-
 	*rootDir { ^this.quarkDir.dirname.dirname }
 
 	// The version, from Breather.quark: the sidecar must be the same one.
 	*version { ^version ?? { version = (this.quarkDir +/+ "Breather.quark").load[\version] } }
-
 	*loadSynthDefs { |server| BreatherSynthDefs.load(server) }
 
 	// Room for a crowd on one server, in `options` before the boot (BreatherRig).
-	*prepareOptions { |options, characters|
-		if(options.isKindOf(ServerOptions).not) {
-			Error("Breather.prepareOptions: give a ServerOptions, not %".format(options.asCompileString)).throw
-		};
-		if(characters.isKindOf(Integer).not or: { characters < 1 }) {
-			Error("Breather.prepareOptions: give a number of characters, an Integer from 1, not %".format(characters.asCompileString)).throw
-		};
-		^BreatherRig.prepareOptions(options, characters)
-	}
+	*prepareOptions { |options, characters| ^BreatherRig.prepareOptions(options, characters) }
 
 	// Render a take offline: see BreatherRender.
 	*render { |text, path, params, action, sidecarPort, style, seed, breathSounds|
@@ -134,15 +124,10 @@ Breather {
 	// --- what a user calls ---------------------------------------------------------------
 
 	status { ^life.status }
-
 	failure { ^life.failure }
-
 	ready { ^life.ready }
-
 	freed { ^life.freed }
-
 	history { ^ledger.history }
-
 	state { ^machine.state }
 
 	// Time zero of its frames and events (logical time), from its first start.
@@ -150,7 +135,6 @@ Breather {
 
 	// The planner's low-level parameters (BreatherSettings.lowLevel), glides where they have got to.
 	lowLevel { ^this.lowLevelAt(Main.elapsedTime) }
-
 	lowLevelAt { |time| ^glides.apply(settings.lowLevel(params), time) }
 
 	// 0 breathes in at once, on an estimate; BreatherStateMachine.startLead waits for the first group.
@@ -184,11 +168,8 @@ Breather {
 	}
 
 	gliding { ^glides.gliding }
-
 	holds { ^machine.holds }
-
 	lateGroups { ^machine.lateGroups }
-
 	groupsSpoken { ^machine.groupsSpoken }
 
 	// `quant` puts the first inspiration on the grid of `clock` (BreatherStateMachine.checkQuant).
@@ -201,13 +182,7 @@ Breather {
 			Error("Breather.say: give a String, not %".format(text.asCompileString)).throw
 		};
 		if(text.every(_.isSpace)) { "Breather %: nothing to say".format(name).warn; ^this };
-		sidecar.maxTextBytes !? { |limit|
-			if(text.size > limit) {
-				Error("Breather.say: the text is % bytes; the sidecar takes at most % (% MB): split it".format(
-					text.size, limit, limit div: (1024 * 1024))).throw
-			}
-		};
-		entry = ledger.add(text);
+		entry = ledger.add(text);  // throws for a text over the sidecar's limit
 		quant !? { entry[\quant] = quant; entry[\clock] = clock };
 		machine.pump;
 	}
@@ -267,25 +242,18 @@ Breather {
 
 	// The settings (BreatherSettings), each checked, from the next group on.
 	voice { ^settings.voice }
-
 	voice_ { |string| settings.voice = string; this.prParamsChanged }
-
 	lang { ^settings.lang }
-
 	lang_ { |string| settings.lang = string; this.prParamsChanged }
-
 	markers { ^settings.markers }
-
 	markers_ { |string| settings.markers = string; this.prParamsChanged }
 
 	// Where breaths are placed: \reading (the default), \spontaneous or \paper.
 	style { ^settings.style }
-
 	style_ { |name| settings.style = name; this.prParamsChanged }
 
 	// The seed of the breaths' variation (BreathVariation).
 	seed { ^settings.seed }
-
 	seed_ { |value| settings.seed = value; this.prParamsChanged }
 
 	// A BreathSounds or a folder of them; nil for the default set. One the server cannot read
@@ -318,23 +286,15 @@ Breather {
 
 	// The tree a client of `format` gets, over OSCQuery (BreatherOSCQuery), in place of an earlier one.
 	publish { |port, format = \values, mapping|
-		var made;
 		this.prCheckUsable("publish");
-		BreatherOSCQuery.checkPort(port);
-		BreatherFormat(format, mapping, name);  // checked before the old one goes
-		this.unpublish;
-		made = BreatherOSCQuery(this, port, format, mapping);
-		published = made;
-		^made
+		^published = BreatherOSCQuery.replace(published, this, port, format, mapping)
 	}
 
 	unpublish { published !? { published.free }; published = nil }
-
 	clients { ^mirror.clients.copy }
 
 	// Seconds from a bundle's logical time to the server's; the mirror's time tags follow.
 	latency_ { |seconds| latency = seconds; mirror.latency = seconds }
-
 	frameRate { ^rig.frameRate }
 
 	frameRate_ { |rate|
@@ -348,11 +308,8 @@ Breather {
 	}
 
 	whenReady { |func| life.whenReady(func) }
-
 	gui { |bounds| ^BreatherGui(this, bounds) }
-
 	speaking { ^ledger.hasText or: { this.state != \idle } }
-
 	controlBus { ^rig.controlBus }
 
 	free {
@@ -366,20 +323,14 @@ Breather {
 	// --- routing (BreatherRig checks it): from the next breath and group on -----------------
 
 	out { ^rig.out }
-
 	out_ { |bus| rig.out = bus }
 
 	// The breath sounds and the speech apart; nil follows `out`.
 	breathOut { ^rig.breathOut }
-
 	breathOut_ { |bus| rig.breathOut = bus }
-
 	speechOut { ^rig.speechOut }
-
 	speechOut_ { |bus| rig.speechOut = bus }
-
 	pan { ^rig.pan }
-
 	pan_ { |position| rig.pan = position }
 
 	// One control signal (BreatherMirror.valueNames) as a Bus; after a reboot, ask again.
@@ -391,13 +342,9 @@ Breather {
 	// --- MIDI (BreatherMIDI) ----------------------------------------------------------------
 
 	mapMIDI { |param, cc, chan, src| this.prCheckUsable("mapMIDI"); ^this.midi.map(param, cc, chan, src) }
-
 	learnMIDI { |param, chan, action| this.prCheckUsable("learnMIDI"); ^this.midi.learn(param, chan, action) }
-
 	unmapMIDI { |param| midi !? { midi.unmap(param) } }
-
 	mapLines { |lines, note, chan| this.prCheckUsable("mapLines"); ^this.midi.mapLines(lines, note, chan) }
-
 	midi { ^midi ?? { midi = BreatherMIDI(this) } }
 
 	// --- what its life tells it (BreatherLifecycle) ----------------------------------------
@@ -447,7 +394,6 @@ Breather {
 	}
 
 	prParamsChanged { if(this.ready) { ledger.argsChanged } }
-
 	prUsesDefaultSounds { ^sounds.isNil and: { this.freed.not } }
 
 	// New takes for a running character (before, its start loads them); the old ones go after

@@ -32,8 +32,15 @@ BreatherLedger {
 		buffers = IdentitySet.new;
 	}
 
+	// Queue `string`; a text over the sidecar's limit throws, and nothing is queued.
 	add { |string|
 		var entry;
+		sidecar.maxTextBytes !? { |limit|
+			if(string.size > limit) {
+				Error("Breather.say: the text is % bytes; the sidecar takes at most % (% MB): split it".format(
+					string.size, limit, limit div: (1024 * 1024))).throw
+			}
+		};
 		textCounter = textCounter + 1;
 		// serial: the text's number, 0 for the first (the key of its variation, BreathVariation).
 		entry = (id: "%-%-%".format(name, thisProcess.pid, textCounter), serial: textCounter - 1,

@@ -95,9 +95,15 @@ BreatherRig {
 	// server (audio buses, nodes, buffers, real-time memory), and TCP for more than
 	// udpCharacters; set them before it boots.
 	*prepareOptions { |options, characters|
-		var hardware = options.numOutputBusChannels + options.numInputBusChannels;
 		// Room beyond the characters: the user's own nodes and buffers, and the breath takes.
-		var spare = 256;
+		var hardware, spare = 256;
+		if(options.isKindOf(ServerOptions).not) {
+			Error("Breather.prepareOptions: give a ServerOptions, not %".format(options.asCompileString)).throw
+		};
+		if(characters.isKindOf(Integer).not or: { characters < 1 }) {
+			Error("Breather.prepareOptions: give a number of characters, an Integer from 1, not %".format(characters.asCompileString)).throw
+		};
+		hardware = options.numOutputBusChannels + options.numInputBusChannels;
 		options.numAudioBusChannels = options.numAudioBusChannels.max((hardware + (characters * this.audioChannels)).nextPowerOfTwo);
 		options.maxNodes = options.maxNodes.max((characters * nodesPerCharacter + spare).nextPowerOfTwo);
 		options.numBuffers = options.numBuffers.max((characters * buffersPerCharacter + spare).nextPowerOfTwo);

@@ -24,6 +24,15 @@ BreatherOSCQuery {
 		^super.new.init(character, this.checkPort(port), format, mapping)
 	}
 
+	// A publish of `character` in place of `old` (a BreatherOSCQuery, or nil): the port, format
+	// and mapping are checked before the old one goes.
+	*replace { |old, character, port, format, mapping|
+		this.checkPort(port);
+		BreatherFormat(format, mapping, character.name);
+		old !? { old.free };
+		^this.new(character, port, format, mapping)
+	}
+
 	*checkPort { |port|
 		if(port.isKindOf(Integer).not or: { port < 1 } or: { port > 65535 }) {
 			Error("Breather.publish: give a port, an Integer 1..65535 (TCP for HTTP, UDP for the mirror), not %"
