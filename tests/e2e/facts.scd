@@ -2,8 +2,8 @@
 // sidecar, as one JSON line after "FACTS ", and exits.
 (
 var low = BreathParams.new.lowLevel;
-// The rest as BreatherOSCQuery writes JSON (sorted keys, strings escaped), spliced in below.
-var more = BreatherOSCQuery.json((
+// The rest as BreatherJSON writes it (sorted keys, strings escaped), spliced in below.
+var more = BreatherJSON.write((
 	sidecarDefaultPort: BreatherSidecar.defaultPort,
 	defaultFrameRate: BreatherRig.defaultFrameRate, maxFrameRate: BreatherRig.maxFrameRate,
 	timelineHeader: BreatherRender.timelineHeader, framesTsvColumns: BreatherRender.framesTsvColumns,
