@@ -9,7 +9,8 @@ var more = BreatherJSON.write((
 	timelineHeader: BreatherRender.timelineHeader, framesTsvColumns: BreatherRender.framesTsvColumns,
 	infoText: BreatherRender.infoText(BreatherRig.defaultFrameRate),
 	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
-	sentenceBreaks: BreathPlanner.sentenceBreaks
+	sentenceBreaks: BreathPlanner.sentenceBreaks,
+	answerGap: BreatherConversation.answerGap
 )).drop(1).drop(-1);
 ("FACTS {\"protocol\": %, \"version\": %, \"urgencyFactor\": %, \"defaultLengthUtterance\": %, "
 	"\"secondsPerSyllable\": %, \"defaultRate\": %, \"markers\": [%], \"valueNames\": [%], \"styles\": [%], \"defaultStyle\": %, \"defaultSeed\": %, \"maxSeed\": %, \"presets\": [%], \"mirror\": %, %}").format(

@@ -42,13 +42,6 @@ cy: Come on, both of you.
 TURN = re.compile(r"^([A-Za-z]\w*):\s*(.+)$")
 
 
-def answer_gap() -> float:
-    source = (ROOT / "sc" / "Breather" / "classes" / "BreatherConversation.sc").read_text()
-    found = re.search(r"classvar <answerGap = ([0-9.]+);", source)
-    assert found, "BreatherConversation.answerGap"
-    return float(found.group(1))
-
-
 def script_turns() -> list[tuple[str, str]]:
     return [(m.group(1), m.group(2).strip()) for line in SCRIPT.splitlines() if (m := TURN.match(line))]
 
@@ -130,8 +123,8 @@ def test_each_character_speaks_in_its_own_turns_in_order(take):
 
 @pytest.mark.sclang
 @pytest.mark.tts
-def test_the_answerer_breathes_in_in_the_gap(take):
-    gap = answer_gap()
+def test_the_answerer_breathes_in_in_the_gap(take, facts):
+    gap = facts["answerGap"]  # BreatherConversation's
     turns = report(take)["turns"]
     for before, turn in itertools.pairwise(turns):
         first = turn["groups"][0]
