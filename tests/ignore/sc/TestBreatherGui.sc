@@ -143,13 +143,16 @@ TestBreatherGui : BreatherTest {
 		this.assertEquals(g.queueView.items, ["(the queue is empty)"], "Stop empties it");
 	}
 
+	// The SkipJacks refreshing a window of `b`.
+	refreshers { |b| ^SkipJack.all.select { |j| j.name == "BreatherGui %".format(b.name) } }
+
 	test_closingLeavesNothingBehind {
 		var b = this.character(\closer), g, before, firstParams, ticks, result;
 		if(b.isNil) { ^this };
 		before = this.dependantCounts(b);
 		g = b.gui;
 		this.assertEquals(this.dependantCounts(b), before + 1, "the window listens to the character, its params and its mirror");
-		this.assert(CmdPeriod.objects.includes(g), "an open window starts again after Cmd-.");
+		this.assert(this.refreshers(b).size == 1, "an open window refreshes by a SkipJack, which goes on after Cmd-.");
 		firstParams = b.params;
 		g.loadPreset(\calm);
 		g.refresh;
@@ -162,7 +165,7 @@ TestBreatherGui : BreatherTest {
 		this.assert(g.isOpen.not, "the window closed");
 		this.assertEquals(this.dependantCounts(b), before, "no dependant of the character, params or mirror is left");
 		this.assert(BreatherGui.all[b].isNil, "the window is out of the registry");
-		this.assert(CmdPeriod.objects.includes(g).not, "and out of CmdPeriod");
+		this.assert(this.refreshers(b).isEmpty, "and its SkipJack stopped");
 		ticks = g.ticks;
 		0.3.wait;
 		this.assertEquals(g.ticks, ticks, "its Routine stopped");

@@ -64,7 +64,7 @@ TestBreatherLifecycle : BreatherTest {
 
 	test_aSlowSidecarMakesTheCharacterHoldItsBreath {
 		var port = BreatherTestSupport.freeUdpPort, b, result;
-		var pythonPath = "BREATHER_TESTS_DIR".getenv +/+ "../python";
+		var pythonPath = "BREATHER_ROOT".getenv +/+ "tests/python";
 		var cache = Platform.defaultTempDir +/+ "breather-slow-%".format(port);
 		if(server.isNil) { ^this.failed(thisMethod, "no server") };
 		"PYTHONPATH".setenv(pythonPath);
