@@ -73,7 +73,7 @@ def main(seconds: float = 4.0, max_requests: int = 200_000) -> None:
             started = next_ping = time.monotonic()
             while sent < max_requests and (now := time.monotonic()) - started < seconds:
                 client.send_message(GroupRequest(sent + 1, 0, "flood", offsets[1 + sent % (WORDS - 1)], 1.0, 0.0,
-                                                 "", "", 175.0, 1.0, "", ""))
+                                                 "", "", 175.0, 1.0, "", "", 1))
                 sent += 1
                 if now >= next_ping:
                     ping_id = 10_000_000 + len(pings)

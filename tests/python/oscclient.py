@@ -134,6 +134,6 @@ class OscClient:
 
     def group(self, text_id: str, offset: int, length_utterance: float = 14.0, urgency_limit: float = 28.0,
               markers: str = "", lang: str = "", rate: float = 175.0, volume: float = 1.0, voice: str = "",
-              style: str = "", timeout: float = 15.0) -> OscMessage | None:
+              style: str = "", seed: int = 1, timeout: float = 15.0) -> OscMessage | None:
         return self.request(GroupRequest, text_id, offset, float(length_utterance), float(urgency_limit),
-                            markers, lang, float(rate), float(volume), voice, style, timeout=timeout)
+                            markers, lang, float(rate), float(volume), voice, style, seed, timeout=timeout)

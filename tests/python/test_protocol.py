@@ -117,5 +117,5 @@ def test_parsing_checks_count_and_types():
 
 def test_the_test_clients_datagrams_are_the_protocols():
     assert message("/breather/text/load", 1, 0, "t", "f.txt", 5) == TextLoad(1, 0, "t", "f.txt", 5).to_message().dgram
-    request = GroupRequest(1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "")
+    request = GroupRequest(1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "", 1)
     assert message(GroupRequest.ADDRESS, *request.args()) == request.to_message().dgram

@@ -237,18 +237,21 @@ BAD_REQUESTS = [
     ("/breather/ping", (1, 70000), "bad-request"),
     ("/breather/ping", (1, -1), "bad-request"),
     ("/breather/group", (1, 0), "bad-request"),
-    ("/breather/group", (1, 0, "t", "zero", 14.0, 28.0, "", "", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, -14.0, 28.0, "", "", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, float("nan"), 28.0, "", "", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, 14.0, float("inf"), "", "", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "x", "", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "xx_YY", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 5000.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "; rm -rf /", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, 1e9, 28.0, "", "", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", ""), "bad-request"),
-    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "poetry"), "bad-request"),
+    ("/breather/group", (1, 0, "t", "zero", 14.0, 28.0, "", "", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, -14.0, 28.0, "", "", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, float("nan"), 28.0, "", "", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, float("inf"), "", "", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "x", "", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "xx_YY", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 5000.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "; rm -rf /", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 1e9, 28.0, "", "", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "", 1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "poetry", 1), "bad-request"),
     ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, ""), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", ""), "bad-request"),  # no seed
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "", -1), "bad-request"),
+    ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "", 1.5), "bad-request"),
     ("/breather/text/load", (1, 0, "t", "f.txt"), "bad-request"),
     ("/breather/text/load", (1, 0, "t", "f.txt", "five"), "bad-request"),
     ("/breather/text/load", (1, 0, "t", "f.txt", 1.5), "bad-request"),
@@ -316,7 +319,8 @@ def test_liblo_oscsend_requests(service):
     assert expect(TextOk, client.wait_for(8, 5)).length == 14
     bad = [("/breather/ping", "s", "seven"), ("/breather/ping", "fT", "1.5"),
            ("/breather/group", "ii", "9", str(client.port)),
-           ("/breather/group", "iisifffssfss", "10", str(client.port), "t", "0", "1", "2", "3", "", "", "4", "", ""),
+           ("/breather/group", "iisifffssfssi", "10", str(client.port), "t", "0", "1", "2", "3", "", "", "4", "", "",
+            "1"),
            ("/breather/text/load", "iisis", "11", str(client.port), "x", "0", "five"),
            ("/breather/nothing", "ii", "12", str(client.port))]
     for address, types, *values in bad:
@@ -406,7 +410,7 @@ def test_a_flood_of_groups_gets_busy_at_once_and_pings_are_still_answered(sideca
     pings: dict[int, float] = {}
     try:
         for n, offset in enumerate(offsets[1:]):
-            client.send_message(GroupRequest(FIRST_ID + n, 0, "flood", offset, 1.0, 0.0, "", "", 175.0, 1.0, "", ""))
+            client.send_message(GroupRequest(FIRST_ID + n, 0, "flood", offset, 1.0, 0.0, "", "", 175.0, 1.0, "", "", 1))
             if n % 500 == 250:
                 pings[2 * FIRST_ID + n] = time.monotonic()
                 client.send_message(Ping(2 * FIRST_ID + n, 0))
@@ -467,7 +471,7 @@ def test_a_hanging_engine_costs_one_bounded_wait(sidecar_factory):
     client.load_text("t", b"Please HANG now. Then speak normally.")
     started = time.monotonic()
     request_id = 4242
-    client.send_message(GroupRequest(request_id, 0, "t", 0, 3.0, 0.0, "", "", 175.0, 1.0, "", ""))
+    client.send_message(GroupRequest(request_id, 0, "t", 0, 3.0, 0.0, "", "", 175.0, 1.0, "", "", 1))
     assert client.ping(), "a ping is answered while a render hangs"
     reply = group_reply(client.wait_for(request_id, 10))
     elapsed = time.monotonic() - started

@@ -214,6 +214,7 @@ class GroupRequest(Request):
     volume: float
     voice: str
     style: str  # a placement style of STYLES, "" for DEFAULT_STYLE
+    seed: int  # the character's variation seed, 0..MAX_SEED: a Piper voice's noise is drawn from it
 
 
 @osc_message("/breather/pong")

@@ -28,7 +28,8 @@ otherwise) only costs TTS time; the groups are the same either way. Their sound 
 quite: espeak-ng's sound of an utterance depends, by a few samples, on what the same process
 said before, and with renders ahead which worker says what depends on timing. So
 ``breather render``, which must give the same take byte for byte, does not use it
-(``takes.PREFETCH_GROUPS``).
+(``takes.PREFETCH_GROUPS``). A Piper voice's sound depends only on the group and the request's
+``seed`` (``piper_engine``), whichever worker says it.
 """
 
 from __future__ import annotations
@@ -141,7 +142,8 @@ class SidecarService:
         self.prefetch = prefetch
         self._prefetch_pool = ThreadPoolExecutor(max_workers=max(1, renderer.pool.size),
                                                  thread_name_prefix="breather-prefetch")
-        self._prefetched: dict[str, set[tuple[int, int, float, float, float, str]]] = {}  # text id -> groups queued
+        # text id -> the groups queued: (start, end, budget, urgency, rate, voice, seed)
+        self._prefetched: dict[str, set[tuple[int, int, float, float, float, str, int]]] = {}
         self._prefetch_guard = threading.Lock()
         self._refusing = False  # refusing groups as busy: logged once per burst
         self._dropped = 0  # datagrams dropped since the request queue was last free
@@ -224,7 +226,7 @@ class SidecarService:
             check_budget(request.length_utterance, request.urgency_limit)
             markers = parse_markers(request.markers or None)
             check_language(request.lang or "en")
-            settings = VoiceSettings(request.rate, request.volume, request.voice)
+            settings = VoiceSettings(request.rate, request.volume, request.voice, request.seed)
             settings.check()
             style = check_style(request.style)
         except ValueError as error:
@@ -284,7 +286,7 @@ class SidecarService:
                         style: str, settings: VoiceSettings) -> None:
         """Place the next `prefetch` groups after `offset` with the request's budget and queue
         the renders of those not queued yet (see the module's words)."""
-        budget = (request.length_utterance, request.urgency_limit, settings.rate, settings.voice)
+        budget = (request.length_utterance, request.urgency_limit, settings.rate, settings.voice, settings.seed)
         for _ in range(self.prefetch):
             if offset >= held.length:
                 return

@@ -11,6 +11,12 @@ needs no new render and reuses the cache.
 
 A render asked for on behalf of a text is pinned to it in the cache (``pin``), so that the
 file stays while the text is in use.
+
+A render's cache key (``key``) names what shapes its sound. An espeak-ng voice's key is what
+it was before Piper came (the engine named as ``tts.ESPEAK_ENGINE`` when the pool runs the
+default ``VoiceEngines``), so cached espeak-ng renders keep their names, and they stay shared
+between characters: espeak-ng has no seed. A Piper voice's key adds the seed (its noise is
+drawn from it), Piper's version and the voice files' identity (path, sizes, times).
 """
 
 from __future__ import annotations
@@ -21,9 +27,18 @@ from dataclasses import dataclass
 
 from breather import __version__
 from breather.protocol import Status
+from breather.sidecar import piper_voices
 from breather.sidecar.cache import RenderCache, render_key
 from breather.sidecar.measure import Measurement, measure
-from breather.sidecar.tts import TTSError, TTSPool, VoiceSettings, engine_version, estimate_duration
+from breather.sidecar.tts import (
+    COMPOSITE_ENGINES,
+    ESPEAK_ENGINE,
+    TTSError,
+    TTSPool,
+    VoiceSettings,
+    engine_version,
+    estimate_duration,
+)
 
 
 @dataclass(frozen=True)
@@ -48,7 +63,12 @@ class SpeechRenderer:
     def __init__(self, cache: RenderCache, pool: TTSPool):
         self.cache = cache
         self.pool = pool
-        self.engine = f"{pool.engine_spec}; {engine_version()}; breather {__version__}"
+        # The composite speaks espeak-ng voices as ESPEAK_ENGINE did: their keys stay.
+        composite = pool.engine_spec in COMPOSITE_ENGINES
+        spec = ESPEAK_ENGINE if composite else pool.engine_spec
+        self.engine = f"{spec}; {engine_version()}; breather {__version__}"
+        self._piper_spec = "piper" if composite else pool.engine_spec
+        self._piper_engine: str | None = None
 
     @property
     def start_error(self) -> str | None:
@@ -58,11 +78,21 @@ class SpeechRenderer:
     def close(self) -> None:
         self.pool.close()
 
+    def key(self, spoken: str, settings: VoiceSettings) -> str:
+        """The cache key of a render (see the module's words)."""
+        if not piper_voices.is_piper_voice(settings.voice):
+            return render_key(text=spoken, rate=settings.rate, volume=settings.volume,
+                              voice=settings.voice, engine=self.engine)
+        if self._piper_engine is None:
+            self._piper_engine = f"{self._piper_spec}; {piper_voices.engine_version()}; breather {__version__}"
+        return render_key(text=spoken, rate=settings.rate, volume=settings.volume, voice=settings.voice,
+                          engine=self._piper_engine, seed=settings.seed,
+                          files=piper_voices.voice_identity(settings.voice))
+
     def render(self, spoken: str, syllables: int, settings: VoiceSettings, pin: str | None = None) -> Rendered:
         if not spoken.strip():
             return Rendered(Status.EMPTY, "", 0.0, 0.0, 0.0)
-        key = render_key(text=spoken, rate=settings.rate, volume=settings.volume,
-                         voice=settings.voice, engine=self.engine)
+        key = self.key(spoken, settings)
         with self.cache.lock(key):
             path = self.cache.lookup(key, pin)
             if path is not None:

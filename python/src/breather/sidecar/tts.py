@@ -7,12 +7,17 @@ costs only that worker: it is killed and replaced, and the caller gets a ``TTSEr
 stuck render never blocks the other requests.
 
 An engine is any class with ``voices() -> list[Voice]`` and
-``render(text, path, rate, volume, voice)``; ``Pyttsx3Engine`` is the real one, and
-``--tts-engine module:Class`` picks another (tests use it to make an engine hang).
+``render(text, path, rate, volume, voice[, seed])``; one whose ``render`` takes ``seed`` gets
+the character's variation seed (an engine whose sound has noise draws it from the seed), and
+one with ``resolve_voice(requested) -> str`` resolves (and may load) its voices itself. The
+engine workers run by default is ``engines.VoiceEngines``: espeak-ng (``Pyttsx3Engine``) and
+Piper (``piper_engine``), chosen by the voice id. ``--tts-engine module:Class`` picks another
+(tests use it to make an engine hang).
 
 A voice may be asked for by its engine id (``sit/cmn``), by the last part of the id
 (``cmn``) or by a language code (``zh``); ``resolve_voice`` finds the id, in that order, and
-an unknown voice is refused with the close matches named.
+an unknown voice is refused with the close matches named. An id that starts with ``piper:``
+names a Piper voice (``piper_voices``), never found by a language.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import ctypes
 import ctypes.util
 import difflib
 import importlib
+import inspect
 import multiprocessing
 import multiprocessing.connection
 import queue
@@ -34,12 +40,21 @@ from typing import Any
 
 from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
 
-DEFAULT_ENGINE = "breather.sidecar.tts:Pyttsx3Engine"
-# espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV the engine writes has this rate.
+# espeak-ng alone; what DEFAULT_ENGINE was before Piper (its renders' cache keys still name it).
+ESPEAK_ENGINE = "breather.sidecar.tts:Pyttsx3Engine"
+# espeak-ng and Piper, by voice id; voice "" is espeak-ng's default.
+DEFAULT_ENGINE = "breather.sidecar.engines:VoiceEngines"
+# The same, loading Piper's voice at its first use (engines.LazyVoiceEngines): their renders are alike.
+COMPOSITE_ENGINES = (DEFAULT_ENGINE, "breather.sidecar.engines:LazyVoiceEngines")
+# espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV it writes has this rate (a Piper
+# voice writes its own rate: 22,050 Hz for the shipped one; readers take the rate from the file).
 SAMPLE_RATE = 22050
 # Its samples are 16-bit (mono): two bytes each.
 SAMPLE_BYTES = 2
 RATE_RANGE = (80.0, 450.0)  # what espeak-ng accepts
+MAX_SEED = 2**31 - 1  # protocol.MAX_SEED: a character's variation seed is 0..MAX_SEED
+PIPER_PREFIX = "piper:"  # piper_voices.PREFIX
+MAX_PIPER_ID = 1000  # piper_voices.MAX_ID_LENGTH: a path to a voice file may be long
 DEFAULT_TIMEOUT = 5.0
 RESTART_BACKOFF = 5.0  # seconds between tries to start an engine that failed to start
 _CONTEXT = multiprocessing.get_context("spawn")
@@ -55,11 +70,13 @@ class TTSRequestError(TTSError):
 
 @dataclass(frozen=True)
 class Voice:
-    """One voice of an engine: its id (what the engine is given), a name, its languages."""
+    """One voice of an engine: its id (what the engine is given), a name, its languages, and
+    the engine's name ("espeak-ng", "piper"; "" when an engine does not say)."""
 
     id: str
     name: str
     languages: tuple[str, ...] = ()
+    engine: str = ""
 
 
 def resolve_voice(requested: str, voices: list[Voice]) -> str:
@@ -68,9 +85,17 @@ def resolve_voice(requested: str, voices: list[Voice]) -> str:
     Tried in order, ignoring case: an exact id; an id whose last path part it is ("cmn" for
     "sit/cmn"); a voice of that language, one whose first language it is before one that
     also speaks it ("pt" is "roa/pt", not "roa/pt-br"). Raises TTSRequestError otherwise.
+    A ``piper:`` id is looked for as a Piper voice's files (``piper_voices.resolve``) unless
+    it is one of ``voices``; its case is kept (it may be a path).
     """
     if not requested:
         return ""
+    if requested.startswith(PIPER_PREFIX):
+        if any(v.id == requested for v in voices):
+            return requested
+        from breather.sidecar import piper_voices
+
+        return piper_voices.resolve(requested)
     wanted = requested.lower()
     for matches in (
         [v for v in voices if v.id.lower() == wanted],
@@ -92,13 +117,20 @@ class VoiceSettings:
     rate: float = float(DEFAULT_RATE)  # words per minute
     volume: float = 1.0  # 0..1, the TTS engine's own volume
     voice: str = ""  # an engine voice id; "" for the engine's default
+    seed: int = 0  # the character's variation seed, 0..MAX_SEED: a Piper voice's noise is drawn from it
 
     def check(self) -> None:
         if not RATE_RANGE[0] <= self.rate <= RATE_RANGE[1]:
             raise ValueError(f"rate {self.rate} is outside {RATE_RANGE[0]:g}..{RATE_RANGE[1]:g} words per minute")
         if not 0.0 <= self.volume <= 1.0:
             raise ValueError(f"volume {self.volume} is outside 0..1")
-        if len(self.voice) > 100 or any(not (c.isalnum() or c in "-_/+.") for c in self.voice):
+        if not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"seed {self.seed} is outside 0..{MAX_SEED}")
+        if self.voice.startswith(PIPER_PREFIX):
+            # A name or an absolute path: printable, on one line (a path may hold spaces).
+            if len(self.voice) > MAX_PIPER_ID or not self.voice.isprintable():
+                raise ValueError(f"voice {self.voice[:100]!r} is not a voice id")
+        elif len(self.voice) > 100 or any(not (c.isalnum() or c in "-_/+.") for c in self.voice):
             raise ValueError(f"voice {self.voice[:100]!r} is not a voice id")
 
 
@@ -284,6 +316,14 @@ def load_engine_class(spec: str) -> type:
     return found
 
 
+def _takes_seed(render: Callable[..., Any]) -> bool:
+    """Whether an engine's ``render`` takes the ``seed`` (engines made before it do not)."""
+    try:
+        return "seed" in inspect.signature(render).parameters
+    except (TypeError, ValueError):
+        return False
+
+
 def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) -> None:
     try:
         engine = load_engine_class(engine_spec)()
@@ -292,19 +332,27 @@ def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) 
         conn.send(("failed", f"the TTS engine did not start: {error}"))
         return
     conn.send(("ready", voices))
+    own_resolve = getattr(engine, "resolve_voice", None)
+    seeded = _takes_seed(engine.render)
     while True:
         try:
             job = conn.recv()
         except EOFError:
             return
-        text, path, rate, volume, voice = job
+        text, path, rate, volume, voice, seed = job
         try:
-            voice = resolve_voice(voice, voices)
+            voice = own_resolve(voice) if own_resolve is not None else resolve_voice(voice, voices)
         except TTSRequestError as error:
             conn.send(("error", str(error)))
             continue
+        except Exception as error:  # noqa: BLE001 - an engine's own resolution failed: the request is refused
+            conn.send(("error", f"TTS failed: {error}"))
+            continue
         try:
-            engine.render(text, path, rate, volume, voice)
+            if seeded:
+                engine.render(text, path, rate, volume, voice, seed=seed)
+            else:
+                engine.render(text, path, rate, volume, voice)
             conn.send(("ok", None))
         except Exception as error:  # noqa: BLE001
             conn.send(("error", f"TTS failed: {error}"))
@@ -336,7 +384,7 @@ class TTSWorker:
 
     def render(self, text: str, path: str, settings: VoiceSettings, timeout: float) -> None:
         try:
-            self._conn.send((text, path, settings.rate, settings.volume, settings.voice))
+            self._conn.send((text, path, settings.rate, settings.volume, settings.voice, settings.seed))
             if not self._conn.poll(timeout):
                 raise TTSError(f"the TTS engine did not answer within {timeout:g} s")
             status, message = self._conn.recv()
