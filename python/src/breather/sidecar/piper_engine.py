@@ -25,6 +25,9 @@ thread, so a TTS worker never takes more than one core: parallelism is the pool'
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import gc
 import logging
 import math
 import wave
@@ -202,7 +205,16 @@ def load_voice(model_path: Path) -> SeededVoice:
     except Exception as error:  # noqa: BLE001
         raise TTSRequestError(f"Piper voice {model_path}: a test sentence failed: {_one_line(error)}") from None
     voice.capacities = tuple(n.capacity(piper_config.sample_rate, piper_config.hop_length) for n in voice.noise_inputs)
+    del model
+    _give_back_memory()
     return voice
+
+
+def _give_back_memory() -> None:
+    """Return the freed model proto and its bytes (some 130 MB) to the system: glibc keeps them."""
+    gc.collect()
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
 
 
 def _probe(voice: SeededVoice, noises: int) -> tuple[NoiseInput, ...]:
