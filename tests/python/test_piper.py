@@ -66,10 +66,10 @@ def noisy_graph(mean: float = 0.0, scale: float = 1.0) -> onnx.ModelProto:
     return helper.make_model(graph, opset_imports=[helper.make_opsetid("", 15)])
 
 
-def run(model: onnx.ModelProto, x: np.ndarray, noise: np.ndarray) -> list[np.ndarray]:
+def run(model: onnx.ModelProto, x: np.ndarray, noise: np.ndarray) -> list:
     session = onnxruntime.InferenceSession(model.SerializeToString(), session_options(),
                                            providers=["CPUExecutionProvider"])
-    return session.run(None, {"x": x, NOISE_INPUT.format(0): noise})
+    return list(session.run(None, {"x": x, NOISE_INPUT.format(0): noise}))
 
 
 def test_the_rewritten_node_takes_the_first_values_of_its_input_in_the_shape_of_its_own():
