@@ -97,13 +97,15 @@ def test_a_message_builds_and_parses_back():
 
 def test_parsing_checks_count_and_types():
     assert parse_request("/breather/ping", (1, 0)) == Ping(1, 0)
-    group = parse_request("/breather/group", (1, 0, "t", 0, 14, 28, "", "", 175, 1, "", ""))
-    assert isinstance(group, GroupRequest) and group.length_utterance == 14.0
+    group = parse_request("/breather/group", (1, 0, "t", 0, 14, 28, "", "", 175, 1, "", "", 7))
+    assert isinstance(group, GroupRequest) and group.length_utterance == 14.0 and group.seed == 7
     bad = [("/breather/ping", (1,)), ("/breather/ping", (1, 0, 2)), ("/breather/ping", (1.0, 0)),
            ("/breather/ping", (True, 0)), ("/breather/ping", (1, 65536)), ("/breather/ping", (1, -1)),
            ("/breather/text/load", (1, 0, "t", "f", "3")), ("/breather/text/load", (1, 0, "t", b"f", 3)),
-           ("/breather/group", (1, 0, "t", 0, float("nan"), 28.0, "", "", 175.0, 1.0, "", "")),
-           ("/breather/group", (1, 0, "t", 0, "14", 28.0, "", "", 175.0, 1.0, "", ""))]
+           ("/breather/group", (1, 0, "t", 0, float("nan"), 28.0, "", "", 175.0, 1.0, "", "", 1)),
+           ("/breather/group", (1, 0, "t", 0, "14", 28.0, "", "", 175.0, 1.0, "", "", 1)),
+           ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "")),
+           ("/breather/group", (1, 0, "t", 0, 14.0, 28.0, "", "", 175.0, 1.0, "", "", 1.0))]
     for address, args in bad:
         with pytest.raises(RequestError) as error:
             parse_request(address, args)
