@@ -2,14 +2,16 @@
 // sidecar, as one JSON line after "FACTS ", and exits.
 (
 var low = BreathParams.new.lowLevel;
-// The rest as BreatherOSCQuery writes JSON (sorted keys, strings escaped), spliced in below.
-var more = BreatherOSCQuery.json((
+// The rest as BreatherJSON writes it (sorted keys, strings escaped), spliced in below.
+var more = BreatherJSON.write((
 	sidecarDefaultPort: BreatherSidecar.defaultPort,
 	defaultFrameRate: BreatherRig.defaultFrameRate, maxFrameRate: BreatherRig.maxFrameRate,
 	timelineHeader: BreatherRender.timelineHeader, framesTsvColumns: BreatherRender.framesTsvColumns,
 	infoText: BreatherRender.infoText(BreatherRig.defaultFrameRate),
 	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
-	sentenceBreaks: BreathPlanner.sentenceBreaks
+	sentenceBreaks: BreathPlanner.sentenceBreaks,
+	// The default voice for a few languages: English ones, others, and none.
+	defaultVoices: ["", "en", "EN-GB", "en-us", "de", "fr-be", "zz", "eng"].collect { |lang| [lang, BreatherProtocol.defaultVoice(lang)] }
 )).drop(1).drop(-1);
 ("FACTS {\"protocol\": %, \"version\": %, \"urgencyFactor\": %, \"defaultLengthUtterance\": %, "
 	"\"secondsPerSyllable\": %, \"defaultRate\": %, \"markers\": [%], \"valueNames\": [%], \"styles\": [%], \"defaultStyle\": %, \"defaultSeed\": %, \"maxSeed\": %, \"presets\": [%], \"mirror\": %, %}").format(

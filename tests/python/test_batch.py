@@ -163,3 +163,18 @@ def test_a_worker_that_cannot_see_the_folder_sends_the_takes_back(tmp_path):
     error, files = results["solo"]
     assert error == "" and sorted(files) == sorted(batch.output_names("solo", False))
     assert files["solo.wav"][:4] == b"RIFF"
+
+
+def test_a_voice_comes_from_the_line_its_speaker_or_the_batch(tmp_path):
+    """``--voice`` is every line's, a speaker's voice its lines', a line's own wins; lines of other
+    voices go to sclang sessions of their own, and the voice is one of the inputs a rerun compares."""
+    source = tmp_path / "lines.csv"
+    source.write_text('id,text,speaker,voice\na,"Hi.",,\nb,"Ho.",maria,\nc,"Yo.",maria,en-gb\nd,"No.",,bad;voice\n')
+    speakers = tmp_path / "speakers.json"
+    speakers.write_text(json.dumps({"maria": {"voice": "en-us"}}))
+    lines = batch.read_lines(source, speakers, voice="piper:en_US-joe-medium")
+    assert [line.voice for line in lines[:3]] == ["piper:en_US-joe-medium", "en-us", "en-gb"]
+    assert "is not a voice id" in lines[3].error
+    assert lines[0].group_key() != lines[1].group_key()
+    assert lines[0].inputs()["voice"] == "piper:en_US-joe-medium"
+    assert batch.read_lines(source)[0].voice == "", "no --voice: the default voice of the language"

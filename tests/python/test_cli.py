@@ -116,3 +116,18 @@ def test_measure_at_the_default_rate_shares_the_render_with_an_explicit_one(cli,
     assert default.returncode == 0 and explicit.returncode == 0, (default.stderr, explicit.stderr)
     assert json.loads(default.stdout)["path"] == json.loads(explicit.stdout)["path"]
     assert len(list(tmp_path.glob("**/*.wav"))) == 1
+
+
+@pytest.mark.parametrize("command", [["render", "FILE", "--out", "OUT"], ["batch", "FILE", "--out", "OUT"],
+                                     ["demo", "--text", "Hi.", "--out", "OUT"]])
+def test_a_voice_that_is_no_voice_id_is_refused_before_anything_runs(cli, tmp_path, command):
+    text = tmp_path / "a.txt"
+    text.write_text("Hello.")
+    if command[0] == "batch":
+        text = tmp_path / "lines.csv"
+        text.write_text('id,text\na,"Hello."\n')
+    args = [str(text) if a == "FILE" else str(tmp_path / "out") if a == "OUT" else a for a in command]
+    done = cli(*args, "--voice", "en; rm -rf /")
+    assert done.returncode == 2
+    assert "voice" in done.stderr and "not a voice id" in done.stderr + done.stdout
+    assert not (tmp_path / "out").exists(), "nothing was made"

@@ -103,3 +103,11 @@ def test_the_planner_pauses_where_the_parser_ends_a_sentence(facts: dict) -> Non
         first = groups.breath_groups(text, 5.0, 10.0, style="reading")[0]
         assert first.brk == expected, (text, first)
         assert (first.brk in facts["sentenceBreaks"]) == (expected != "-"), text
+
+
+def test_the_default_voice_is_chosen_by_one_rule(facts: dict) -> None:
+    assert facts["defaultVoices"], "facts.scd gives the default voice of some languages"
+    for lang, voice in facts["defaultVoices"]:
+        assert protocol.default_voice(lang) == voice, lang
+    assert protocol.default_voice("") == protocol.NEURAL_VOICE
+    assert protocol.default_voice("de") == ""

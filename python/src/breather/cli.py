@@ -37,6 +37,7 @@ from breather.protocol import (
     DEFAULT_STYLE,
     MAX_FRAME_RATE,
     MAX_SEED,
+    NEURAL_VOICE,
     STYLES,
     URGENCY_FACTOR,
 )
@@ -68,6 +69,12 @@ def _seed_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=argtypes.seed, default=DEFAULT_SEED, metavar="N",
                         help=f"the seed of the breaths' variation, 0..{MAX_SEED}: the same seed, the same take "
                              f"(default {DEFAULT_SEED})")
+
+
+def _take_voice_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--voice", default="", metavar="ID",
+                        help="the voice that speaks, as `breather voices` lists it (default: the neural voice "
+                             f"{NEURAL_VOICE} for English, espeak-ng's for another language)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -144,6 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--breath-sounds", default=None, metavar="DIR",
                         help="a folder of in-breath recordings, nose*.wav and mouth*.wav (default: sounds/breaths)")
     _style_option(render)
+    _take_voice_option(render)
     _run_options(render)
 
     batch = commands.add_parser("batch", help="a take for every line of a CSV or JSON Lines file, resumable")
@@ -156,7 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     batch.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786",
                        help="render on this Dask distributed cluster instead (the dask extra)")
     batch.add_argument("--speakers", default=None, metavar="FILE",
-                       help="a JSON object of speaker names to their preset, style, seed and parameters")
+                       help="a JSON object of speaker names to their preset, style, seed, voice and parameters")
+    _take_voice_option(batch)
     _run_options(batch)
 
     finish = commands.add_parser("report", help="make the four files of a take from what BreatherRender wrote")
@@ -172,6 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--text-file", default=None, metavar="FILE", help="a file to say")
     demo.add_argument("--out", default="out", metavar="DIR", help="output folder (default out)")
     _seed_option(demo)
+    _take_voice_option(demo)
 
     view = commands.add_parser(
         "view", help="a web page that draws what a mirror sends",
@@ -376,11 +386,12 @@ def _run_render(args: argparse.Namespace) -> str:
         if not text.strip():
             raise UsageError(f"{name} has nothing to say")
         texts.append((os.path.splitext(os.path.basename(name))[0] or "take", text))
+    _check_voice(args.voice)
     bar = progress.Progress.for_terminal(args.quiet)
     try:
         files = takes.render(texts, Path(args.out), args.preset, args.set, args.stems, style=args.style,
                              seed=args.seed, breath_sounds=_breath_sounds(args.breath_sounds), plot=not args.no_plot,
-                             progress=bar)
+                             progress=bar, voice=args.voice)
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
     finally:
@@ -394,7 +405,8 @@ def _run_dialogue(args: argparse.Namespace) -> str:
         raise UsageError("--dialogue writes a stem per character; --stems is for takes of one text")
     from breather.offline import dialogue
 
-    defaults = dialogue.Character("", args.preset, args.style, args.seed, settings=list(args.set))
+    _check_voice(args.voice)
+    defaults = dialogue.Character("", args.preset, args.style, args.seed, args.voice, settings=list(args.set))
     scripts = {}
     for name in args.files:
         take = os.path.splitext(os.path.basename(name))[0] or "take"
@@ -421,8 +433,9 @@ def _run_dialogue(args: argparse.Namespace) -> str:
 
 
 def _run_batch(args: argparse.Namespace) -> str:
+    _check_voice(args.voice)
     try:
-        lines = batch.read_lines(Path(args.lines), Path(args.speakers) if args.speakers else None)
+        lines = batch.read_lines(Path(args.lines), Path(args.speakers) if args.speakers else None, args.voice)
     except batch.BatchError as error:
         raise UsageError(str(error)) from None
     if not lines:
@@ -444,6 +457,25 @@ def _run_batch(args: argparse.Namespace) -> str:
         sys.stderr.write(line)
         raise UsageError(f"{summary.failed} of {summary.total} lines failed (their errors are in {index})", 1)
     return line
+
+
+def _check_voice(voice: str) -> None:
+    """UsageError for a --voice that is no voice id, or that the TTS engine does not have: before
+    anything is spoken (the sidecar would speak the take without it, in estimated times)."""
+    if not voice:
+        return
+    try:
+        tts.VoiceSettings(voice=voice).check()
+        worker = tts.TTSWorker()
+        try:
+            tts.resolve_voice(voice, worker.voices)
+        finally:
+            worker.close()
+    except ValueError as error:
+        raise UsageError(f"--voice: {error}") from None
+    except tts.TTSError as error:  # a voice it does not have is bad input; an engine that fails is not
+        status = 2 if isinstance(error, tts.TTSRequestError) else 1
+        raise UsageError(f"--voice {voice}: {error}", status=status) from None
 
 
 def _breath_sounds(folder: str | None) -> Path | None:
@@ -472,8 +504,9 @@ def _run_demo(args: argparse.Namespace) -> str:
         text = _read_text(args.text_file or str(_default_passage()))
     if not text.strip():
         raise UsageError("there is nothing to say")
+    _check_voice(args.voice)
     try:
-        files = takes.demo(text, Path(args.out), seed=args.seed)
+        files = takes.demo(text, Path(args.out), seed=args.seed, voice=args.voice)
     except takes.TakeError as error:
         raise UsageError(str(error), error.status) from None
     return _files_and_stats(files)

@@ -17,6 +17,7 @@ Routine {
 	b = Breather(s, \demo, sidecarPort: sidecarPort);
 	// A take like a render's: the same seed, the same groups and breaths.
 	b.seed = ("BREATHER_SEED".getenv ? BreathVariation.defaultSeed.asString).asInteger;
+	b.voice = "BREATHER_VOICE".getenv ? "";
 	// And the render's first breath: sized for its measured group, which the lead leaves time
 	// to fetch (with no lead the first breath is an estimate, corrected in flight).
 	b.lead = BreatherStateMachine.startLead;

@@ -30,6 +30,7 @@ Routine {
 		render.releaseSidecarEarly = true;
 		render.stems = "BREATHER_STEMS".getenv == "1";
 		"BREATHER_STYLE".getenv !? { |style| if(style.notEmpty) { render.style = style } };
+		"BREATHER_VOICE".getenv !? { |voice| render.voice = voice };
 		render.seed = seed;
 		render.breathSounds = sounds;
 		why = render.run;

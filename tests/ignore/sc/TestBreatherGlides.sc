@@ -52,6 +52,6 @@ TestBreatherGlides : UnitTest {
 		settings.style = \paper;
 		low = settings.lowLevel(BreathParams.new);
 		this.assertEquals([low[\style], low[\seed]], [\paper, 7], "the planner's parameters carry style and seed");
-		this.assertEquals(settings.groupRequestArgs("t", 0, low).last, "paper", "and so does the request");
+		this.assertEquals(settings.groupRequestArgs("t", 0, low).keep(-2), ["paper", 7], "and so does the request");
 	}
 }

@@ -54,12 +54,13 @@ from breather import __version__
 from breather.offline import takes
 from breather.offline.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
+from breather.sidecar import tts
 
 # The keys of each row of index.jsonl, in this order.
 INDEX_KEYS = ("id", "status", "error", "speaker", "inputs", "hash", "version", "outputs", "stats")
 INDEX_NAME = "index.jsonl"
 # The columns that are not parameters.
-KNOWN_COLUMNS = ("id", "text", "speaker", "preset", "style", "seed")
+KNOWN_COLUMNS = ("id", "text", "speaker", "preset", "style", "seed", "voice")
 ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
 CHUNK_LINES = 8
 
@@ -80,19 +81,20 @@ class Line:
     style: str = DEFAULT_STYLE
     seed: int = DEFAULT_SEED
     settings: list[tuple[str, float]] = field(default_factory=list)
+    voice: str = ""  # "" for the default voice of the language
     error: str = ""
 
     def inputs(self) -> dict[str, Any]:
         return {"text": self.text, "preset": self.preset, "style": self.style, "seed": self.seed,
-                "settings": dict(self.settings)}
+                "settings": dict(self.settings), "voice": self.voice}
 
     def digest(self, plot: bool) -> str:
         blob = json.dumps({"inputs": self.inputs(), "plot": plot, "version": __version__}, sort_keys=True,
                           ensure_ascii=False).encode("utf-8")
         return hashlib.sha256(blob).hexdigest()
 
-    def group_key(self) -> tuple[str, str, int, tuple[tuple[str, float], ...]]:
-        return (self.preset, self.style, self.seed, tuple(sorted(self.settings)))
+    def group_key(self) -> tuple[str, str, int, str, tuple[tuple[str, float], ...]]:
+        return (self.preset, self.style, self.seed, self.voice, tuple(sorted(self.settings)))
 
 
 def read_rows(path: Path) -> list[dict[str, Any]]:
@@ -167,8 +169,10 @@ def check_settings(merged: dict[str, Any], known: Sequence[str]) -> tuple[str, s
     return preset, style, int(seed_text), settings
 
 
-def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, Any]], seen: set[str]) -> Line:
-    """A Line from a raw row, with `error` set when it is bad (never raises)."""
+def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, Any]], seen: set[str],
+               voice: str = "") -> Line:
+    """A Line from a raw row, with `error` set when it is bad (never raises); `voice` is the
+    batch's, for lines whose row and speaker name none."""
     cell = _cell
     raw_id = cell(row.get("id"))
     line = Line(number, raw_id)
@@ -180,7 +184,7 @@ def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, A
         return line
     seen.add(raw_id)
     speaker = cell(row.get("speaker"))
-    merged: dict[str, Any] = {}
+    merged: dict[str, Any] = {"voice": voice} if voice else {}
     if speaker:
         if speaker not in speakers and speakers:
             line.error = f"speaker {speaker!r} is not in the speakers file"
@@ -194,15 +198,18 @@ def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, A
         return line
     try:
         line.preset, line.style, line.seed, line.settings = check_settings(merged, KNOWN_COLUMNS)
+        line.voice = _cell(merged.get("voice"))
+        tts.VoiceSettings(voice=line.voice).check()
     except ValueError as error:
         line.error = str(error)
     return line
 
 
-def read_lines(path: Path, speakers: Path | None = None) -> list[Line]:
+def read_lines(path: Path, speakers: Path | None = None, voice: str = "") -> list[Line]:
+    """The checked lines of `path`; `voice` is the batch's default (``--voice``)."""
     table = read_speakers(speakers)
     seen: set[str] = set()
-    return [check_line(number, row, table, seen) for number, row in enumerate(read_rows(path), 1)]
+    return [check_line(number, row, table, seen, voice) for number, row in enumerate(read_rows(path), 1)]
 
 
 def output_names(line_id: str, plot: bool) -> list[str]:
@@ -255,7 +262,7 @@ def _render_lines(lines: list[Line], out: Path, plot: bool) -> None:
     """One sclang session for lines of the same settings (the default renderer)."""
     first = lines[0]
     takes.render([(line.id, line.text) for line in lines], out, first.preset, first.settings, style=first.style,
-                 seed=first.seed, plot=plot)
+                 seed=first.seed, voice=first.voice, plot=plot)
 
 
 def render_isolated(lines: list[Line], out: Path, plot: bool, renderer: Renderer = _render_lines) -> dict[str, str]:

@@ -48,7 +48,7 @@ import soundfile
 from breather.offline import batch, report, takefiles, takes
 from breather.offline.plotting import PLOT_MISSING, can_plot
 from breather.offline.progress import Progress
-from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE
+from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, spoken_by
 from breather.sidecar import tts
 
 # A character's name: it names the character's files, so it is kept to safe characters.
@@ -244,7 +244,7 @@ def _finish(work: Path, script: Script, name: str, plot: bool) -> list[Path]:
             group["turn"] = turn
             report_turns[turn]["groups"].append({"character_group": k, **{key: group[key] for key in (
                 "text", "inspiration_start", "inspiration_end", "speech_start", "speech_end")}})
-        take = takefiles.Take(f"{name}-{c}", audio, frames, groups)
+        take = takefiles.Take(f"{name}-{c}", audio, frames, groups, spoken_by(script.cast[c].voice))
         files += report.write_take(work, take, sound=stem, plot_it=plot)
     for entry in report_turns:
         spoken = entry["groups"]

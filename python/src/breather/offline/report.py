@@ -21,6 +21,7 @@ from breather.offline.takefiles import (
     read_timeline,
     write_files,
 )
+from breather.protocol import spoken_by
 
 
 def write_take(out: Path, take: Take, sound: Path | None = None, plot_it: bool = True) -> list[Path]:
@@ -35,16 +36,17 @@ def write_take(out: Path, take: Take, sound: Path | None = None, plot_it: bool =
     return paths
 
 
-def take_from_render(name: str, text: str, work: Path, stems: bool) -> Take:
+def take_from_render(name: str, text: str, work: Path, stems: bool, voice: str = "") -> Take:
     """A take from what BreatherRender wrote into `work`: the sound, the frames at the frame
-    rate of info.tsv, timeline.tsv. The sound and the frames stay in their files."""
+    rate of info.tsv, timeline.tsv, spoken by `voice` ("" for the default). The sound and the
+    frames stay in their files."""
     audio = Sound(path=work / ("stems.wav" if stems else "take.wav"), channels=2)
     frames = FramesFile(work / "frames", audio.seconds, frame_rate(work / "info.tsv"))
-    return Take(name, audio, frames, breaths(text, read_timeline(work / "timeline.tsv")))
+    return Take(name, audio, frames, breaths(text, read_timeline(work / "timeline.tsv")), spoken_by(voice))
 
 
-def take_from_demo(name: str, text: str, work: Path) -> Take:
+def take_from_demo(name: str, text: str, work: Path, voice: str = "") -> Take:
     """A take from what demo.scd wrote into `work`: demo.wav, frames.tsv, timeline.tsv."""
     audio = Sound(path=work / "demo.wav", channels=2)
     frames = read_frames_tsv(work / "frames.tsv")
-    return Take(name, audio, frames, breaths(text, read_timeline(work / "timeline.tsv")))
+    return Take(name, audio, frames, breaths(text, read_timeline(work / "timeline.tsv")), spoken_by(voice))

@@ -34,7 +34,7 @@ import json
 import math
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple, overload
 
@@ -42,7 +42,7 @@ import numpy as np
 import soundfile
 
 from breather.offline import stats
-from breather.protocol import MIRROR_VALUES, state_label
+from breather.protocol import MIRROR_VALUES, spoken_by, state_label
 
 # The take files SuperCollider writes, as BreatherRender says (its framesTsvColumns, timelineHeader
 # and infoText; tests/python/test_protocol_sc.py holds the two sides together): the columns of
@@ -229,6 +229,8 @@ class Take:
     audio: Sound
     frames: Sequence[Frame]
     breaths: list[dict[str, Any]]
+    # Which engine and voice spoke it (protocol.spoken_by), as NAME-stats.json records it.
+    spoken_by: dict[str, str] = field(default_factory=lambda: spoken_by(""))
 
     @property
     def sample_rate(self) -> int:
@@ -349,5 +351,5 @@ def write_files(out: Path, take: Take, sound: bool = True) -> list[Path]:
         with open(paths[1], "w", encoding="utf-8", newline="") as f:
             write_frames_csv(f, take.frames)
         paths[2].write_text(json.dumps(take.breaths, ensure_ascii=False, indent=1) + "\n")
-        paths[3].write_text(stats.stats_json(figures.result()))
+        paths[3].write_text(stats.stats_json({**figures.result(), "spoken_by": take.spoken_by}))
     return paths

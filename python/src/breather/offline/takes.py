@@ -252,11 +252,12 @@ def settings_text(settings: list[tuple[str, float]]) -> str:
 def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[tuple[str, float]],
            stems: bool = False, sidecar_port: int | None = None, style: str = DEFAULT_STYLE,
            seed: int = DEFAULT_SEED, breath_sounds: Path | None = None, plot: bool = True,
-           progress: Progress | None = None) -> list[Path]:
+           progress: Progress | None = None, voice: str = "") -> list[Path]:
     """Render each (name, text) offline into out/NAME.wav, -frames.csv, -breaths.json and .png,
     all in one sclang session, the breath groups placed in `style`, the breaths varied by
-    `seed`, played from the recordings in `breath_sounds` (render.scd reads them from
-    $BREATHER_STYLE, $BREATHER_SEED, $BREATHER_BREATH_SOUNDS). Nothing is moved into `out`
+    `seed`, played from the recordings in `breath_sounds`, spoken by `voice` ("" for the
+    language's default; render.scd reads them from $BREATHER_STYLE, $BREATHER_SEED,
+    $BREATHER_BREATH_SOUNDS, $BREATHER_VOICE). Nothing is moved into `out`
     unless every take worked. ``plot=False``: no NAME.png. `progress` hears of every breath
     group as the render asks for it, and of each take's files."""
     try:
@@ -285,7 +286,7 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
                "BREATHER_SET": settings_text(settings),
                "BREATHER_SIDECAR_PORT": str(port), "BREATHER_STEMS": "1" if stems else "0",
                "BREATHER_STYLE": style, "BREATHER_SEED": str(seed),
-               "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
+               "BREATHER_BREATH_SOUNDS": str(breath_sounds or ""), "BREATHER_VOICE": voice}
         run_with_sidecar("render.scd", env, work, port, limit=600 + sum(len(t) for _, t in texts) / 20,
                          sizes=[len(t.encode("utf-8")) for _, t in texts], plot=plot, progress=progress)
         from breather.offline import takefiles  # only now (see _finish)
@@ -295,7 +296,7 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
             for i, (name, text) in enumerate(texts):
                 if progress is not None:
                     progress.phase(f"writing {name}")
-                finished.append(_finish(work / f"take-{i}", name, stems, text, plot))
+                finished.append(_finish(work / f"take-{i}", name, stems, text, plot, voice))
         except takefiles.ReportError as error:
             raise TakeError(f"the render is incomplete: {error}") from None
         except OSError as error:  # a full disk, most likely
@@ -331,13 +332,13 @@ def _load_report(plot: bool) -> None:
         take_plot.load_plotting()
 
 
-def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True) -> list[Path]:
+def _finish(work: Path, name: str, stems: bool, text: str, plot: bool = True, voice: str = "") -> list[Path]:
     """The four files (and the stems) of the take BreatherRender wrote into `work`, beside it."""
     # report (numpy, soundfile) is imported where it is used, once sclang has gone: the
     # render's own process holds none of it while sclang compiles its class library.
     from breather.offline import report
 
-    take = report.take_from_render(name, text, work, stems)
+    take = report.take_from_render(name, text, work, stems, voice)
     files = report.write_take(work, take, sound=None if stems else work / "take.wav", plot_it=plot)
     if stems:
         os.replace(work / "stems.wav", work / f"{name}-stems.wav")
@@ -403,21 +404,22 @@ def own_sidecar(port: int) -> Iterator[tuple[Callable[[], None], Callable[[], No
         stop()
 
 
-def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED) -> list[Path]:
+def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED, voice: str = "") -> list[Path]:
     """Play `text` in real time through JACK and record the take into out/demo.*, the breaths
-    varied by `seed` as a render's are (demo.scd reads it from $BREATHER_SEED): the same seed
-    gives the live take the groups and breaths of the offline one."""
+    varied by `seed` as a render's are (demo.scd reads it from $BREATHER_SEED), spoken by
+    `voice` ("" for the default; $BREATHER_VOICE): the same seed gives the live take the groups
+    and breaths of the offline one."""
     _check_plotting()
     find_sc_dir()
     with work_folder(out, f".{name}-demo-") as work:
         env = {"BREATHER_TEXT_FILE": str(work / "text.txt"), "BREATHER_SERVER_PORT": str(free_port()),
-               "BREATHER_SIDECAR_PORT": str(free_port()), "BREATHER_SEED": str(seed)}
+               "BREATHER_SIDECAR_PORT": str(free_port()), "BREATHER_SEED": str(seed), "BREATHER_VOICE": voice}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
         output = run_sclang("demo.scd", env, work, limit=120 + len(text) * 0.3)
         from breather.offline import report, takefiles  # see _finish
 
         try:
-            take = report.take_from_demo(name, text, work)
+            take = report.take_from_demo(name, text, work, voice)
             files = report.write_take(work, take, sound=work / "demo.wav")
         except (takefiles.ReportError, OSError) as error:
             raise TakeError(f"the demo's take is incomplete: {error}") from None

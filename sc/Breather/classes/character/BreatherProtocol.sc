@@ -11,6 +11,9 @@ sidecar knows.
 */
 BreatherProtocol {
 	classvar <requests, <replies, <errorCodes, <statuses, <stateNames, <markers, <styles, <defaultStyle;
+	// The voice a character speaks with unless given one (defaultVoice): the neural voice the
+	// Python package ships, for English; espeak-ng's own ("") for another language.
+	classvar <neuralVoice = "piper:en_US-joe-medium";
 
 	*initClass {
 		var head = #[[\id, \i], [\replyPort, \i]];
@@ -19,7 +22,7 @@ BreatherProtocol {
 			'/breather/text/load' -> (head ++ #[[\textId, \s], [\file, \s], [\length, \i]]),
 			'/breather/text/forget' -> (head ++ #[[\textId, \s]]),
 			'/breather/group' -> (head ++ #[[\textId, \s], [\offset, \i], [\lengthUtterance, \f],
-				[\urgencyLimit, \f], [\markers, \s], [\lang, \s], [\rate, \f], [\volume, \f], [\voice, \s], [\style, \s]])
+				[\urgencyLimit, \f], [\markers, \s], [\lang, \s], [\rate, \f], [\volume, \f], [\voice, \s], [\style, \s], [\seed, \i]])
 		];
 		replies = IdentityDictionary[
 			'/breather/pong' -> #[[\id, \i], [\version, \s], [\pid, \i], [\inbox, \s], [\maxTextBytes, \i]],
@@ -89,6 +92,14 @@ BreatherProtocol {
 	}
 
 	// A placement style: an Error naming the known ones unless it is one of them.
+	// The voice for a text in `lang` ("" is English) when none is asked for: the neural voice
+	// for English, "" (espeak-ng's voice) for any other language. The sidecar's
+	// protocol.default_voice says the same; tests/python/test_protocol_sc.py holds the two together.
+	*defaultVoice { |lang|
+		lang = (lang ? "").asString.toLower;
+		^if(lang.isEmpty or: { lang.split($-).first == "en" }) { neuralVoice } { "" }
+	}
+
 	*checkStyle { |style|
 		if(style.isKindOf(Symbol).not and: { style.isKindOf(String).not } or: { styles.includes(style.asSymbol).not }) {
 			Error("Breather: % is not a placement style; use one of %".format(style.asCompileString, styles)).throw

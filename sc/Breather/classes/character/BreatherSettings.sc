@@ -1,6 +1,7 @@
 /*
 BreatherSettings: what a character asks the sidecar with its breath groups, besides its
-parameters: the TTS `voice` and `lang` (espeak-ng's names; "" for the sidecar's default),
+parameters: the TTS `voice` (an id as `breather voices` lists them; unset, the default for
+the language, BreatherProtocol.defaultVoice) and `lang` (espeak-ng's names; "" is English),
 the pause `markers`, the placement `style` (\reading, \spontaneous, \paper) and the `seed`
 of the breaths' variation (BreathVariation).
 
@@ -10,7 +11,7 @@ works from (Equation 1's, with the style and the seed), and `groupRequestArgs` t
 arguments of a /breather/group request for them.
 */
 BreatherSettings {
-	var <voice = "", <lang = "", <markers = "", <style, <seed;
+	var voice = "", <lang = "", <markers = "", <style, <seed;
 
 	*new { |seed| ^super.new.init(seed) }
 
@@ -19,6 +20,10 @@ BreatherSettings {
 		this.seed = argSeed ? BreathVariation.defaultSeed;
 	}
 
+	// The voice asked for, or the language's default: the voice that speaks.
+	voice { ^if(voice.isEmpty) { BreatherProtocol.defaultVoice(lang) } { voice } }
+
+	// "" goes back to the language's default.
 	voice_ { |string| voice = this.class.checkWord(string, "voice") }
 
 	lang_ { |string| lang = this.class.checkWord(string, "lang") }
@@ -31,8 +36,8 @@ BreatherSettings {
 
 	// A voice or language name, as espeak-ng spells them; nothing else reaches the sidecar.
 	*checkWord { |string, what|
-		if(string.isKindOf(String).not or: { string.every { |c| c.isAlphaNum or: { "-_/".includes(c) } }.not }) {
-			Error("Breather.%: give letters, digits, - _ or /, not %".format(what, string.asCompileString)).throw
+		if(string.isKindOf(String).not or: { string.every { |c| c.isAlphaNum or: { "-_/.:".includes(c) } }.not }) {
+			Error("Breather.%: give letters, digits, - _ / . or :, not %".format(what, string.asCompileString)).throw
 		};
 		^string
 	}
@@ -41,6 +46,6 @@ BreatherSettings {
 	lowLevel { |params| ^params.lowLevel.put(\style, style).put(\seed, seed) }
 
 	groupRequestArgs { |textId, offset, low, serial = 0|
-		^BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, serial)
+		^BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, this.voice, style, serial)
 	}
 }

@@ -96,7 +96,8 @@ BreathPlanner {
 	*groupRequestArgs { |textId, offset, low, markers = "", lang = "", voice = "", style, serial = 0|
 		var factor = if(this.isPaper(low)) { 1 } { BreathVariation.budgetFactor(low[\seed], serial, offset) };
 		^[textId, offset, low[\lengthUtterance] * factor, low[\urgencyLimit] * factor, markers, lang,
-			this.ratePerMinute(low), ttsVolume, voice, (style ? BreatherProtocol.defaultStyle).asString]
+			this.ratePerMinute(low), ttsVolume, voice, (style ? BreatherProtocol.defaultStyle).asString,
+			low[\seed] ? BreathVariation.defaultSeed]
 	}
 
 	// The plan for one group. `group` holds what the sidecar said: status, duration,
