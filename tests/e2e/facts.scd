@@ -10,7 +10,9 @@ var more = BreatherJSON.write((
 	infoText: BreatherRender.infoText(BreatherRig.defaultFrameRate),
 	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
 	sentenceBreaks: BreathPlanner.sentenceBreaks,
-	answerGap: BreatherConversation.answerGap
+	answerGap: BreatherConversation.answerGap,
+	// The default voice for a few languages: English ones, others, and none.
+	defaultVoices: ["", "en", "EN-GB", "en-us", "de", "fr-be", "zz", "eng"].collect { |lang| [lang, BreatherProtocol.defaultVoice(lang)] }
 )).drop(1).drop(-1);
 ("FACTS {\"protocol\": %, \"version\": %, \"urgencyFactor\": %, \"defaultLengthUtterance\": %, "
 	"\"secondsPerSyllable\": %, \"defaultRate\": %, \"markers\": [%], \"valueNames\": [%], \"styles\": [%], \"defaultStyle\": %, \"defaultSeed\": %, \"maxSeed\": %, \"presets\": [%], \"mirror\": %, %}").format(
