@@ -41,11 +41,11 @@ def test_an_unknown_voice_names_close_matches():
         resolve_voice("klingon", VOICES)
 
 
-def test_voices_prints_id_name_languages_a_line():
-    """The exact format sclang's Breather.voices parses."""
+def test_voices_prints_id_name_languages_engine_a_line():
+    """The exact format sclang's Breather.voices parses (the fake engine names no engine)."""
     result = breather("voices", "--tts-engine", "fake_engines:ScriptedEngine", fakes=True)
     assert result.returncode == 0, result.stderr
-    assert result.stdout == "fake/one\tFake One\txx,xx-yy\nfake/two\tFake Two\tzz\n"
+    assert result.stdout == "fake/one\tFake One\txx,xx-yy\t\nfake/two\tFake Two\tzz\t\n"
 
 
 @pytest.mark.tts
@@ -53,13 +53,16 @@ def test_voices_of_the_real_espeak_ng():
     plain = breather("voices")
     assert plain.returncode == 0, plain.stderr
     rows = [line.split("\t") for line in plain.stdout.splitlines()]
-    assert len(rows) > 50 and all(len(row) == 3 and row[0] and row[2] for row in rows)
+    assert len(rows) > 50 and all(len(row) == 4 and row[0] and row[2] for row in rows)
+    engines = {row[3] for row in rows}
+    assert engines == {"espeak-ng", "piper"}, "both engines' voices, each with its engine named"
+    assert by_id_of(rows)["piper:en_US-joe-medium"][2].split(",")[0] == "en-us", "the shipped neural voice"
     by_id = {row[0]: row for row in rows}
     assert len(by_id) == len(rows), "ids are unique"
     assert by_id["sit/cmn"][1].startswith("Chinese") and by_id["sit/cmn"][2].split(",")[:1] == ["cmn"]
     assert "zh" in by_id["sit/cmn"][2].split(",") and "en" in by_id["gmw/en"][2].split(",")
     listed = json.loads(breather("voices", "--json").stdout)
-    assert [[v["id"], v["name"], ",".join(v["languages"])] for v in listed] == rows
+    assert [[v["id"], v["name"], ",".join(v["languages"]), v["engine"]] for v in listed] == rows
 
 
 @pytest.mark.tts
@@ -75,6 +78,10 @@ def test_an_unknown_voice_is_one_line_and_status_2(tmp_path):
     assert result.returncode == 2 and result.stdout == ""
     lines = result.stderr.splitlines()
     assert len(lines) == 1 and "unknown voice 'cmm'" in lines[0] and "cmn" in lines[0], lines
+
+
+def by_id_of(rows: list[list[str]]) -> dict[str, list[str]]:
+    return {row[0]: row for row in rows}
 
 
 def test_voices_when_the_engine_cannot_start():

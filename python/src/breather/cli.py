@@ -323,8 +323,8 @@ def _run_parse(args: argparse.Namespace) -> str:
 
 
 def _run_voices(args: argparse.Namespace) -> str:
-    """One voice a line, ``id<TAB>name<TAB>languages`` (comma-separated): sclang's
-    ``Breather.voices`` parses exactly this."""
+    """One voice a line, ``id<TAB>name<TAB>languages<TAB>engine`` (languages comma-separated):
+    sclang's ``Breather.voices`` parses exactly this."""
     _load_engine(args.tts_engine)
     try:
         worker = tts.TTSWorker(args.tts_engine)
@@ -333,12 +333,12 @@ def _run_voices(args: argparse.Namespace) -> str:
     found = worker.voices
     worker.close()
     if args.json:
-        listed = [{"id": v.id, "name": v.name, "languages": list(v.languages)} for v in found]
+        listed = [{"id": v.id, "name": v.name, "languages": list(v.languages), "engine": v.engine} for v in found]
         return json.dumps(listed, ensure_ascii=False) + "\n"
     lines = []
     for v in found:
         languages = ",".join(_field(lang).replace(",", "") for lang in v.languages)
-        lines.append(f"{_field(v.id)}\t{_field(v.name)}\t{languages}\n")
+        lines.append(f"{_field(v.id)}\t{_field(v.name)}\t{languages}\t{_field(v.engine)}\n")
     return "".join(lines)
 
 

@@ -205,6 +205,7 @@ TestBreatherFaults : BreatherTest {
 		this.assert(voices.size > 10, "espeak-ng's voices are listed (%)".format(voices.size));
 		this.assert(voices.every { |v| v[\id].notEmpty and: { v[\languages].notEmpty } }, "each with an id and its languages");
 		this.assert(voices.any { |v| v[\id].endsWith("cmn") }, "Mandarin among them");
+		this.assert(voices.any { |v| v[\id] == BreatherProtocol.neuralVoice and: { v[\engine] == "piper" } }, "and the neural voice, its engine named");
 		b = this.character(server, \mandarin, port);
 		if(b.isNil) { ^this };
 		b.voice = "cmn";  // espeak-ng knows it as sit/cmn

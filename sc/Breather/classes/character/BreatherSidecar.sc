@@ -72,8 +72,9 @@ BreatherSidecar {
 		var out = (this.command.shellQuote + "voices").unixCmdGetStdOut;
 		^out.split($\n).reject(_.isEmpty).collect { |line|
 			var fields = line.split($\t);
-			if(fields.size != 3) { Error("BreatherSidecar.voices: `breather voices` said %".format(line.quote)).throw };
-			(id: fields[0], name: fields[1], languages: fields[2].split($,).reject(_.isEmpty))
+			// id, name, languages and the engine (empty when an engine does not say).
+			if([3, 4].includes(fields.size).not) { Error("BreatherSidecar.voices: `breather voices` said %".format(line.quote)).throw };
+			(id: fields[0], name: fields[1], languages: fields[2].split($,).reject(_.isEmpty), engine: fields[3] ? "")
 		}
 	}
 
