@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 import soundfile
+from commands import BREATHER
 from conftest import Sidecar
 from oscclient import OscClient, expect, group_reply, message
 from pythonosc.osc_bundle_builder import OscBundleBuilder
@@ -638,3 +639,27 @@ def test_tts_after_stdin_starts_the_workers_only_when_stdin_closes(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+@pytest.mark.parametrize("host", ["0.0.0.0", "::", "192.0.2.1"])
+def test_serve_refuses_a_host_others_reach_unless_told_so(tmp_path, host):
+    result = subprocess.run([BREATHER, "serve", "--host", host, "--port", "0", "--cache", str(tmp_path / "c"),
+                             "--log-file", str(tmp_path / "log")], capture_output=True, text=True, timeout=30,
+                            check=False)
+    assert (result.returncode, result.stdout) == (2, "")
+    assert "refusing to serve on" in result.stderr and "--allow-remote" in result.stderr, result.stderr
+    assert not (tmp_path / "log").exists(), "nothing was started"
+
+
+def test_serve_warns_when_allowed_to_serve_the_network(tmp_path):
+    proc = subprocess.Popen([BREATHER, "serve", "--host", "0.0.0.0", "--allow-remote", "--port", "0",
+                             "--cache", str(tmp_path / "c"), "--log-file", str(tmp_path / "log"),
+                             "--tts-after-stdin"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        assert "serving on 0.0.0.0:" in proc.stdout.readline()
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=10)
+    assert "warning: serving on 0.0.0.0 (--allow-remote)" in err, err

@@ -108,7 +108,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     serve = commands.add_parser("serve", help="answer SuperCollider over OSC")
     serve.set_defaults(run=_run_serve)
-    serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    serve.add_argument("--host", default="127.0.0.1",
+                       help="address to bind (default 127.0.0.1); another than loopback needs --allow-remote")
+    serve.add_argument("--allow-remote", action="store_true",
+                       help="let --host be an address other machines reach (they can then ask for the groups of "
+                            "the texts held): refused without it, warned of with it")
     serve.add_argument("--port", type=argtypes.port, default=DEFAULT_PORT,
                        help=f"UDP port, 0 for any free one (default {DEFAULT_PORT})")
     serve.add_argument("--parent-pid", type=int, default=None, metavar="PID",
@@ -361,7 +365,7 @@ def _run_serve(args: argparse.Namespace) -> str:
         service.run(lambda start: _renderer(args, workers=args.tts_workers, start=start), args.host, args.port,
                     prefetch=args.prefetch, inbox=Path(args.inbox) if args.inbox else None,
                     log_file=Path(args.log_file) if args.log_file else None, parent_pid=args.parent_pid,
-                    tts_after_stdin=args.tts_after_stdin)
+                    tts_after_stdin=args.tts_after_stdin, allow_remote=args.allow_remote)
     except service.StartError as error:
         raise UsageError(str(error)) from None
     return ""

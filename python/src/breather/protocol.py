@@ -11,13 +11,15 @@ datagram. ``service`` and the tests build and parse every message through these 
 compares it with PROTOCOL.md's tables, and the SuperCollider side's own single definition
 (``BreatherProtocol.sc``) is compared with it too.
 
-Also here: the breathing states the mirror sends (its 7th value) and the model constants
-that both sides use (the urgency rule, the default syllable budget, the speech estimate).
+Also here: the breathing states the mirror sends (its 7th value), the model constants
+that both sides use (the urgency rule, the default syllable budget, the speech estimate),
+and ``is_loopback``, which every server of the package asks before it binds elsewhere.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import ipaddress
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -82,6 +84,16 @@ class RequestError(Exception):
 # when given none, clear of scsynth's 57110 and sclang's 57120 (tests/python/test_protocol_sc.py
 # holds the two together).
 DEFAULT_PORT = 57140
+
+
+def is_loopback(host: str) -> bool:
+    """Whether binding to `host` serves this machine only (127.0.0.0/8, ::1, localhost)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
 
 # The largest text the service takes (the pong tells clients). A long novel is 1 or 2 MB;
 # the bound keeps one text and its breath-group index within a few hundred MB of memory.

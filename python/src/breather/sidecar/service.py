@@ -29,6 +29,10 @@ quite: espeak-ng's sound of an utterance depends, by a few samples, on what the 
 said before, and with renders ahead which worker says what depends on timing. So
 ``breather render``, which must give the same take byte for byte, does not use it
 (``takes.PREFETCH_GROUPS``).
+
+It binds to loopback unless told otherwise twice: ``run`` refuses any other address (anyone
+who reaches the port can ask for the groups of the texts it holds) unless ``allow_remote``
+(``breather serve --allow-remote``), and then says on stderr that it serves the network.
 """
 
 from __future__ import annotations
@@ -73,6 +77,7 @@ from breather.protocol import (
     TextLoad,
     TextOk,
     check_style,
+    is_loopback,
     parse_request,
 )
 from breather.sidecar.groups import check_budget, parse_markers
@@ -362,11 +367,19 @@ class StartError(Exception):
 
 def run(make_renderer: Callable[[bool], SpeechRenderer], host: str = "127.0.0.1", port: int = 0, *,
         prefetch: int = 0, inbox: Path | None = None, log_file: Path | None = None, parent_pid: int | None = None,
-        tts_after_stdin: bool = False) -> None:
+        tts_after_stdin: bool = False, allow_remote: bool = False) -> None:
     """``breather serve``: start the service in this process and serve until a signal, or until
     `parent_pid` is gone. `make_renderer(start)` makes the renderer (its TTS workers started at
     once if `start`); with `tts_after_stdin` they start only once stdin is closed. Prints the
-    line sclang waits for on stdout; raises StartError before serving if it cannot start."""
+    line sclang waits for on stdout; raises StartError before serving if it cannot start, or if
+    `host` is not a loopback address and not `allow_remote`."""
+    if not is_loopback(host):
+        if not allow_remote:
+            raise StartError(f"refusing to serve on {host}, which other machines may reach: anyone who reaches it "
+                             "can ask for the groups of the texts it holds; bind to 127.0.0.1, or pass "
+                             "--allow-remote to serve the network")
+        print(f"breather: warning: serving on {host} (--allow-remote): anyone who reaches its port can send "
+              "requests and read the groups of the texts it holds", file=sys.stderr, flush=True)
     close_inherited_sockets()  # first: sclang's UDP port must not stay open in us
     renderer = make_renderer(not tts_after_stdin)
     inbox_dir = inbox if inbox is not None else renderer.cache.directory / "inbox"
