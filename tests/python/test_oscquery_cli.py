@@ -14,7 +14,9 @@ from commands import BREATHER, breather
 from pythonosc.osc_bundle_builder import OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 from test_oscquery_e2e import free_tcp_and_udp_port
+from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
+from websockets.typing import Origin
 
 from breather.clients.mirror import timed_messages
 from breather.protocol import MIRROR_VALUES, mirror_address
@@ -35,12 +37,16 @@ def frame(lung: float, tag: float) -> bytes:
     return bundle.build().dgram
 
 
-def get(port: int, target: str) -> tuple[int, str]:
+def get(port: int, target: str, headers: dict[str, str] | None = None) -> tuple[int, str]:
+    return get_with_headers(port, target, headers)[::2]
+
+
+def get_with_headers(port: int, target: str, headers: dict[str, str] | None = None) -> tuple[int, dict[str, str], str]:
     connection = http.client.HTTPConnection("127.0.0.1", port, timeout=5)
     try:
-        connection.request("GET", target)
+        connection.request("GET", target, headers=headers or {})
         answer = connection.getresponse()
-        return answer.status, answer.read().decode()
+        return answer.status, dict(answer.getheaders()), answer.read().decode()
     finally:
         connection.close()
 
@@ -95,3 +101,29 @@ def test_it_refuses_a_bad_description_and_a_port_in_use(tmp_path, character_sock
     taken = character_socket.getsockname()[1]  # its UDP port is in use
     result = breather("oscquery", "--description", str(good), "--port", str(taken), "--no-zeroconf")
     assert result.returncode == 2 and "cannot serve OSCQuery" in result.stderr and result.stdout == ""
+
+
+def test_web_pages_get_nothing_neither_a_get_nor_a_listen(tmp_path, character_socket):
+    """Any page open in the user's browser could otherwise read the tree and LISTEN to the character."""
+    path = tmp_path / "ada.json"
+    path.write_text(json.dumps(description(character_socket.getsockname()[1])))
+    port = free_tcp_and_udp_port()
+    proc = subprocess.Popen([BREATHER, "oscquery", "--description", str(path), "--port", str(port), "--no-zeroconf"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None and f"at http://127.0.0.1:{port}/" in proc.stdout.readline()
+        status, headers, _ = get_with_headers(port, "/")
+        assert status == 200, "a client that is no web page (no Origin) reads the tree"
+        assert not any(name.lower().startswith("access-control-") for name in headers), headers
+        for origin in ("http://attacker.example", "null", f"http://localhost:{port + 1}"):
+            assert get(port, "/", {"Origin": origin})[0] == 403, origin
+            assert get(port, "/?HOST_INFO", {"Origin": origin})[0] == 403, origin
+            with pytest.raises(InvalidStatus) as refused:
+                connect(f"ws://127.0.0.1:{port}/", origin=Origin(origin), open_timeout=5).close()
+            assert refused.value.response.status_code == 403, origin
+        with connect(f"ws://127.0.0.1:{port}/", open_timeout=5):
+            pass  # a script's WebSocket, with no Origin, is taken
+    finally:
+        proc.terminate()
+        _, err = proc.communicate(timeout=10)
+    assert "refused a request from the origin 'http://attacker.example'" in err

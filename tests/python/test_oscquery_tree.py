@@ -184,3 +184,46 @@ def test_host_info_names_the_character_and_its_sclang():
     assert info["OSC_IP"] == "127.0.0.1" and info["OSC_TRANSPORT"] == "UDP"
     assert info["EXTENSIONS"]["VALUE"] and info["EXTENSIONS"]["LISTEN"]
     json.dumps(info, allow_nan=False)
+
+
+# --- a strict client: python-oscquery ------------------------------------------------------
+
+TABLES = {
+    "breather": {},
+    "values": {"values": [entry(v, v) for v in MIRROR_VALUES]},
+    "vmc": {"blend": [entry("mouth", "A", low=0, high=1)], "bones": [bone("thorax", "Chest", -2, rise=(0, 0.01, 0))]},
+    "vrchat": {"parameters": [entry("lung", "BreatherLung", low=-1, high=1)]},
+}
+
+
+def parsed(s, path="/"):
+    """The answer to GET `path` as python-oscquery reads it (it raises on what it cannot read)."""
+    from pythonoscquery.shared.osc_path_node import OSCPathNode
+
+    status, body = s.answer(path)
+    assert status == http.HTTPStatus.OK
+    return OSCPathNode.from_json(json.loads(json.dumps(body, allow_nan=False)))
+
+
+@pytest.mark.parametrize("format_", sorted(TABLES))
+def test_python_oscquery_reads_the_tree_before_any_message(format_):
+    s = server(format_, TABLES[format_])
+    root = parsed(s)
+    found = {node.full_path for node in root}
+    assert set(s.methods) <= found, "every method is in the tree the library read"
+    # A method that has received nothing has no value to read, and says so; its type stays.
+    for path, method in s.methods.items():
+        if "TYPE" in method:
+            assert s.answer(path)[1]["ACCESS"] == 0 and s.answer(path)[1]["TYPE"] == method["TYPE"]
+
+
+def test_python_oscquery_reads_the_latest_value_of_a_method_that_received_one():
+    from pythonoscquery.shared.osc_access import OSCAccess
+
+    s = server()
+    s.take(frame_datagram({"lung": 0.25}), ("127.0.0.1", SCLANG_PORT))
+    lung = parsed(s).find_subnode(mirror_address("ada", "lung"))
+    assert lung is not None and lung.access is OSCAccess.READONLY_VALUE and lung.value == [0.25]
+    mouth = parsed(s, mirror_address("ada", "mouth"))
+    assert mouth.access is OSCAccess.NO_VALUE and mouth.value is None, "nothing received there yet"
+    assert s.answer(mirror_address("ada", "lung") + "?ACCESS")[1] == {"ACCESS": 1}

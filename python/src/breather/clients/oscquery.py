@@ -14,11 +14,18 @@ format, on the same port number over UDP. One asyncio process then:
   an attribute the node has not (yet) 204, each with a message;
 - **streams** over a WebSocket on the same port (the proposal's LISTEN extension): a client
   sends ``{"COMMAND": "LISTEN", "DATA": "/path"}`` (or ``IGNORE``) and gets each message at
-  that method as a binary OSC bundle with its time tag;
+  that method as a binary OSC bundle with its time tag; a client that stops reading misses the
+  frames (each supersedes the last) but not the events, and is cut off, with a log line, far
+  behind (``loopback_http.send_bounded``);
 - **advertises** itself as ``_oscjson._tcp.local.`` with ``zeroconf``, on the interface it
   binds (loopback by default).
 
-It exits on SIGINT or SIGTERM, or when the process that started it is gone (``--parent-pid``).
+Like ``breather view`` it answers only requests for its own loopback address and only those
+that name no Origin or its own (``loopback_http.origin_allowed``), with no CORS header: a web
+page open in the user's browser can neither read the tree nor LISTEN.
+
+It exits on SIGINT or SIGTERM (within ``CLOSE_TIMEOUT`` and the zeroconf goodbye), or when the
+process that started it is gone (``--parent-pid``).
 Nothing that arrives is run: datagrams are read by python-osc and type-checked against the
 tree, WebSocket commands are JSON of two known keys, paths are looked up, never evaluated.
 """
@@ -39,15 +46,24 @@ from typing import Any
 import psutil
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message import OscMessage
-from websockets.asyncio.server import ServerConnection, broadcast, serve
+from websockets.asyncio.server import ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 from zeroconf import InterfaceChoice, IPVersion, ServiceInfo
 from zeroconf.asyncio import AsyncZeroconf
 
-from breather.clients.loopback_http import host_allowed, is_loopback, response, run_until_signalled
+from breather.clients.loopback_http import (
+    CLOSE_TIMEOUT,
+    abort_behind,
+    host_allowed,
+    is_loopback,
+    origin_allowed,
+    response,
+    run_until_signalled,
+    send_bounded,
+)
 from breather.clients.mirror import Complaints, Problem, listen_socket, timed_messages
-from breather.clients.oscquery_tree import Description, Node, build_tree, find
+from breather.clients.oscquery_tree import Description, Node, build_tree, event_paths, find, with_values
 
 log = logging.getLogger("breather.oscquery")
 
@@ -100,8 +116,11 @@ class OSCQueryServer:
         self._collect(self.tree)
         self.latest: dict[str, tuple[float | None, list[Any]]] = {}
         self.listeners: dict[str, set[ServerConnection]] = {path: set() for path in self.methods}
+        self.events = event_paths(description)  # the methods a LISTEN client is sent every message of
+        self.sockets: set[ServerConnection] = set()
         self.complaints = Complaints(log)
         self.received = 0
+        self.skipped = 0  # messages not streamed to a LISTEN client that was behind (or cut off)
         self.service_name = ""
 
     def _collect(self, node: Node) -> None:
@@ -141,7 +160,7 @@ class OSCQueryServer:
             # python-osc takes a float of Unix seconds for a tag, though it is annotated int.
             builder = OscBundleBuilder(IMMEDIATELY if tag is None else tag)  # type: ignore[arg-type]
             builder.add_content(message)
-            broadcast(listening, builder.build().dgram)
+            self.skipped += send_bounded(listening, builder.build().dgram, message.address not in self.events, log)
 
     # The HTTP side.
     def host_info(self) -> dict[str, Any]:
@@ -152,16 +171,6 @@ class OSCQueryServer:
         elif self.host not in ("0.0.0.0", ""):
             info["OSC_IP"] = self.host
         return info
-
-    def with_values(self, node: Node) -> Node:
-        """A copy of a node and those under it, each method with its latest VALUE."""
-        copy = {key: value for key, value in node.items() if key != "CONTENTS"}
-        latest = self.latest.get(node["FULL_PATH"])
-        if latest is not None and "TYPE" in node:
-            copy["VALUE"] = latest[1]
-        if "CONTENTS" in node:
-            copy["CONTENTS"] = {name: self.with_values(child) for name, child in node["CONTENTS"].items()}
-        return copy
 
     def answer(self, target: str) -> tuple[http.HTTPStatus, Any]:
         """The status and JSON (or message) of a GET of `target` (a path and an optional query)."""
@@ -176,7 +185,7 @@ class OSCQueryServer:
         node = find(self.tree, path)
         if node is None:
             return http.HTTPStatus.NOT_FOUND, f"no OSC address {path[:120]!r} here; GET / for the tree"
-        full = self.with_values(node)
+        full = with_values(node, {path: params for path, (_, params) in self.latest.items()})
         if not query:
             return http.HTTPStatus.OK, full
         if attribute not in full:
@@ -189,12 +198,15 @@ class OSCQueryServer:
             log.warning("refused a request naming the host %r", (host or "")[:80])
             return response(http.HTTPStatus.FORBIDDEN, b"Forbidden: this server answers only requests for "
                             b"its own loopback address\n")
+        origin = request.headers.get("Origin")
+        if not origin_allowed(host, origin):
+            log.warning("refused a request from the origin %r", (origin or "")[:80])
+            return response(http.HTTPStatus.FORBIDDEN, b"Forbidden: this server answers no web page\n")
         if request.headers.get("Upgrade", "").lower() == "websocket":
             return None  # the WebSocket handshake goes on: LISTEN
         status, body = self.answer(request.path)
         if status == http.HTTPStatus.OK:
-            return response(status, json.dumps(body, allow_nan=False).encode(), JSON_TYPE,
-                            {"Access-Control-Allow-Origin": "*"})
+            return response(status, json.dumps(body, allow_nan=False).encode(), JSON_TYPE)
         if status != http.HTTPStatus.NO_CONTENT:
             log.info("%d for %r", status.value, request.path[:120])
         return response(status, f"{body}\n".encode() if body else b"")
@@ -202,12 +214,14 @@ class OSCQueryServer:
     # The WebSocket side (LISTEN, IGNORE).
     async def socket(self, connection: ServerConnection) -> None:
         listening: set[str] = set()
+        self.sockets.add(connection)
         try:
             async for message in connection:
                 self.command(connection, message, listening)
         except ConnectionClosed:
             pass
         finally:
+            self.sockets.discard(connection)
             for path in listening:
                 self.listeners[path].discard(connection)
 
@@ -250,7 +264,7 @@ class OSCQueryServer:
         zeroconf: AsyncZeroconf | None = None
         try:
             async with serve(self.socket, self.host, self.port, process_request=self.process_request,
-                             max_size=MAX_INCOMING, ping_interval=20, logger=log):
+                             max_size=MAX_INCOMING, ping_interval=20, close_timeout=CLOSE_TIMEOUT, logger=log):
                 if self.advertise:
                     interfaces = InterfaceChoice.All if self.host in ("0.0.0.0", "") else [self.host]
                     zeroconf = AsyncZeroconf(interfaces=interfaces, ip_version=IPVersion.V4Only)
@@ -263,6 +277,7 @@ class OSCQueryServer:
                 await stop.wait()
                 if watcher is not None:
                     watcher.cancel()
+                abort_behind(self.sockets)
         finally:
             if zeroconf is not None:
                 with contextlib.suppress(Exception):

@@ -11,7 +11,11 @@ set: the character only sends), ``RANGE`` and ``UNIT`` (one per argument), ``DES
 The addresses and type tags come from ``breather.protocol`` (the facts both sides share);
 the ranges from the description: an entry's value × scale + offset over the value's range,
 held within the entry's min and max, as the mirror sends it. ``VALUE`` is not part of the
-tree: the server adds the latest message received at each method.
+tree: ``with_values`` adds the latest message received at each method, and gives a method
+that has received none yet ``ACCESS`` 0 (the proposal's "no value associated") in place of 1,
+keeping its ``TYPE``, ``RANGE`` and ``UNIT``: a readable method always has a ``VALUE``, which
+strict clients require (python-oscquery refuses a readable node without one), and the tree
+says nothing that has not been sent.
 
 Nothing here does I/O; ``tests/python/test_oscquery_tree.py`` checks it on descriptions
 made by hand, and the end-to-end test on one that sclang wrote.
@@ -328,6 +332,11 @@ def methods(d: Description) -> list[Node]:
     return _scalars(d, "parameters", lambda to: VRCHAT_PARAMETERS + to, "an avatar parameter of each frame")
 
 
+def event_paths(d: Description) -> frozenset[str]:
+    """The methods whose every message counts (events); each message of the others supersedes the last."""
+    return frozenset(mirror_address(d.name, kind) for kind in MIRROR_FORMAT_EVENTS[d.format])
+
+
 def build_tree(d: Description) -> Node:
     """The whole address space, from its root container."""
     root: Node = {"FULL_PATH": "/", "ACCESS": NO_VALUE, "CONTENTS": {},
@@ -335,6 +344,21 @@ def build_tree(d: Description) -> Node:
     for leaf in methods(d):
         _insert(root, leaf)
     return root
+
+
+def with_values(node: Node, latest: dict[str, list[Any]]) -> Node:
+    """A copy of a node and those under it, each method with the latest arguments received at its
+    address (``latest``) as its VALUE, or ACCESS 0 while it has received none."""
+    copy = {key: value for key, value in node.items() if key != "CONTENTS"}
+    if "TYPE" in node:
+        value = latest.get(node["FULL_PATH"])
+        if value is None:
+            copy["ACCESS"] = NO_VALUE
+        else:
+            copy["VALUE"] = value
+    if "CONTENTS" in node:
+        copy["CONTENTS"] = {name: with_values(child, latest) for name, child in node["CONTENTS"].items()}
+    return copy
 
 
 def find(root: Node, path: str) -> Node | None:
@@ -350,5 +374,5 @@ def find(root: Node, path: str) -> Node | None:
     return node
 
 
-__all__ = ["Description", "DescriptionError", "Node", "Span", "ValueSpec", "build_tree", "find",
-           "methods"]
+__all__ = ["Description", "DescriptionError", "Node", "Span", "ValueSpec", "build_tree", "event_paths", "find",
+           "methods", "with_values"]

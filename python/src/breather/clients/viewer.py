@@ -26,7 +26,12 @@ log line (``mirror.Complaints``: at most one line per kind every 5 s). Nothing i
 the page puts names and text into the drawing as text, never as markup. The HTTP side
 serves only ASSETS (anything else is 404), only to a Host header naming this viewer when it
 listens on loopback, and accepts a WebSocket only from its own page's origin (or from a
-client that sends no Origin, such as a script).
+client that sends no Origin, such as a script): ``loopback_http.origin_allowed``.
+
+**A page that stops reading** misses frames (each supersedes the last) once it is
+``loopback_http.SUPERSEDED_BACKLOG`` bytes behind, still gets the events, and is cut off, with a
+log line, past ``MAX_BACKLOG``: memory stays bounded whatever the pages do. On SIGTERM the
+pages with a backlog are cut off at once and the others closed within ``CLOSE_TIMEOUT``.
 """
 
 from __future__ import annotations
@@ -41,12 +46,21 @@ from collections.abc import Callable
 from importlib import resources
 from typing import Any
 
-from websockets.asyncio.server import ServerConnection, broadcast, serve
+from websockets.asyncio.server import ServerConnection, serve
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
 from breather import __version__
-from breather.clients.loopback_http import TEXT, host_allowed, response, run_until_signalled
+from breather.clients.loopback_http import (
+    CLOSE_TIMEOUT,
+    TEXT,
+    abort_behind,
+    host_allowed,
+    origin_allowed,
+    response,
+    run_until_signalled,
+    send_bounded,
+)
 from breather.clients.mirror import Complaints, Handshakes, Problem, Received, listen_socket, read_datagram
 
 log = logging.getLogger("breather.view")
@@ -97,6 +111,7 @@ class Viewer:
         self.handshakes = Handshakes()
         self.transport: asyncio.DatagramTransport | None = None
         self.received = 0
+        self.skipped = 0  # messages not sent to a page that was behind (or cut off)
 
     # The mirror's side.
     def take(self, data: bytes, sender: tuple[str, int]) -> None:
@@ -117,7 +132,7 @@ class Viewer:
         self.received += 1
         text = json.dumps(record.as_dict(), ensure_ascii=False, allow_nan=False)
         self.latest.setdefault(record.name, {})[record.kind] = text
-        broadcast(self.clients, text)
+        self.skipped += send_bounded(self.clients, text, record.kind == "frame", log)
 
     # The page's side.
     def allowed_host(self, host: str | None) -> bool:
@@ -131,8 +146,8 @@ class Viewer:
             return self.respond(connection, http.HTTPStatus.FORBIDDEN, b"Forbidden\n", TEXT)
         if path == SOCKET_PATH:
             origin = request.headers.get("Origin")
-            if origin is not None and origin != f"http://{host}":
-                log.warning("refused a WebSocket from the origin %r", origin[:80])
+            if not origin_allowed(host, origin):
+                log.warning("refused a WebSocket from the origin %r", (origin or "")[:80])
                 return self.respond(connection, http.HTTPStatus.FORBIDDEN, b"Forbidden\n",
                                     TEXT)
             return None  # the WebSocket handshake goes on
@@ -187,11 +202,13 @@ class Viewer:
         self.osc_port = transport.get_extra_info("sockname")[1]
         try:
             async with serve(self.page, self.http_host, self.http_port, process_request=self.process_request,
-                             max_size=MAX_INCOMING, ping_interval=20, logger=log) as server:
+                             max_size=MAX_INCOMING, ping_interval=20, close_timeout=CLOSE_TIMEOUT,
+                             logger=log) as server:
                 self.http_port = next(iter(server.sockets)).getsockname()[1]
                 if started is not None:
                     started(self)
                 await stop.wait()
+                abort_behind(self.clients)
         finally:
             transport.close()
 
