@@ -1,7 +1,8 @@
 /*
-BreatherOSCQuery without a server or a process: its JSON, its refusal of bad ports, and the
-value ranges it publishes (BreatherMapping.valueSpecs) against the constants that bound them.
-The live publication is tested end to end in tests/python/test_oscquery_e2e.py.
+BreatherOSCQuery without a server: its JSON, its refusal of bad ports, the value ranges it
+publishes (BreatherMapping.valueSpecs) against the constants that bound them, and its process
+(for a stand-in character) killed from outside and started again. The live publication is
+tested end to end in tests/python/test_oscquery_e2e.py.
 */
 TestBreatherOSCQuery : UnitTest {
 
@@ -30,5 +31,28 @@ TestBreatherOSCQuery : UnitTest {
 			"the neck: a full lung's worth of its largest amplitude");
 		this.assertEquals(specs[\neck].units, "angle.degree", "in degrees");
 		this.assertEquals(specs[\state].maxval, BreatherProtocol.stateNames.size - 1, "the state's codes");
+	}
+
+	test_aServerKilledFromOutsideIsReportedAndStartedAgainOnItsPort {
+		// A stand-in for a Breather: what BreatherOSCQuery asks of its character.
+		var character = (name: \oscquerytest, frameRate: 60, freed: false, removed: 0,
+			addClient: {}, removeClient: { |self| self.removed = self.removed + 1 });
+		var port = 47000 + 1000.rand, published, first, deadline;
+		published = BreatherOSCQuery(character, port);
+		first = published.pid;
+		1.wait;  // it is serving
+		["kill", "-KILL", first.asString].unixCmd(postOutput: false);
+		deadline = SystemClock.seconds + 10;
+		while { (published.restarts < 1 or: { published.pid.isNil }) and: { SystemClock.seconds < deadline } } {
+			0.1.wait
+		};
+		this.assert(published.lastExit.notNil and: { published.lastExit.contains("killed from outside") },
+			"the kill is reported as one, not as a clean exit: %".format(published.lastExit));
+		this.assertEquals(published.restarts, 1, "it is started again");
+		this.assert(published.pid.notNil and: { published.pid != first }, "a new process");
+		this.assertEquals(published.port, port, "on the same port");
+		this.assertEquals(character.removed, 0, "its mirror client stays");
+		published.free;
+		this.assertEquals(BreatherOSCQuery.exitCause(2), "exit code 2; see its message above", "other codes as they are");
 	}
 }

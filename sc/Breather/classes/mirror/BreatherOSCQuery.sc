@@ -12,11 +12,23 @@ received), streams values to WebSocket listeners, and advertises itself as _oscj
 
 `free` (also from `unpublish`, a new `publish` and the character's `free`) removes the
 client, stops the process by its pid and deletes the file; so does the library's shutdown
-or recompile (ShutDown), which would otherwise leave the port held. A process that stops by
-itself (a port in use, say) is posted, with its own message just above, and its client removed.
+or recompile (ShutDown), which would otherwise leave the port held.
+
+A process that stops by itself is posted, with its own message just above, and started again
+on the same port, as the sidecar is: the mirror client stays. sclang's unixCmd action gets
+WEXITSTATUS of the child's status, which is 0 for a child killed by a signal (kill -9) as for
+a clean exit; the process exits 0 by itself only on SIGTERM or SIGINT, which here only `free`
+sends, so an exit 0 not asked for is reported as a kill from outside. Exit code 2 (the port
+taken, a description refused) is not retried, nor is a process that stops within
+`stableSeconds` of its start `maxQuickRestarts` times in a row; then the client is removed.
 */
 BreatherOSCQuery {
 	var <character, <port, <format, <pid, <addr, file, stopping = false;
+	// What became of the last process that stopped by itself (a sentence), and how many were restarted.
+	var <lastExit, <restarts = 0, quickExits = 0, startedAt;
+	classvar <>restartDelay = 0.5, <>stableSeconds = 10, <>maxQuickRestarts = 3;
+	// `breather oscquery`'s status for arguments it refuses (the port taken, a bad description).
+	const usageError = 2;
 
 	// Publish the client `format` (and `mapping`) of `character` at `port`: throws an Error,
 	// and starts nothing, for a bad port, format or mapping.
@@ -85,15 +97,37 @@ BreatherOSCQuery {
 		// sclang posts; nothing given here is interpreted.
 		var command = ["/bin/sh", "-c", "exec \"$0\" \"$@\" 2>&1", BreatherSidecar.command, "oscquery",
 			"--description", file, "--port", port.asString, "--parent-pid", thisProcess.pid.asString];
+		startedAt = SystemClock.seconds;
 		pid = command.unixCmd({ |code, exitPid| this.prExited(code, exitPid) }, true);
 	}
 
+	// Why a process that was not stopped here ended, from its exit code as unixCmd gives it.
+	*exitCause { |code|
+		^if(code == 0) {
+			"killed from outside: sclang reports exit code 0 for a process ended by a signal (kill -9, say), "
+			"and it exits 0 by itself only on SIGTERM or SIGINT, which were not sent from here"
+		} { "exit code %; see its message above".format(code) }
+	}
+
 	prExited { |code, exitPid|
+		var retry;
 		if(exitPid != pid) { ^this };
 		pid = nil;
-		if(stopping.not) {
-			"Breather.publish: the OSCQuery server of % on port % stopped (exit code %; see its message above)"
-				.format(character.name, port, code).warn;
+		if(stopping) { ^this };
+		quickExits = if(SystemClock.seconds - startedAt < stableSeconds) { quickExits + 1 } { 0 };
+		retry = code != usageError and: { quickExits <= maxQuickRestarts } and: { character.freed.not };
+		lastExit = "the OSCQuery server of % on port % stopped (%)".format(character.name, port, this.class.exitCause(code));
+		if(retry) {
+			"Breather.publish: %: starting it again".format(lastExit).warn;
+			SystemClock.sched(restartDelay, {
+				if(stopping.not and: { pid.isNil }) {
+					restarts = restarts + 1;
+					this.prStart
+				};
+				nil
+			})
+		} {
+			"Breather.publish: %; it is not started again".format(lastExit).warn;
 			if(character.freed.not) { character.removeClient(addr) };
 		}
 	}
