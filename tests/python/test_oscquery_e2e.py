@@ -84,6 +84,35 @@ def wait_for(lines: list[str], marker: str, seconds: float) -> str:
     raise AssertionError(f"sclang did not print {marker!r}:\n{''.join(lines)[-3000:]}")
 
 
+def browse_with_python_oscquery(zc: Zeroconf) -> None:
+    """A client of another make (python-oscquery) finds the character, reads its host info and
+    parses its whole tree (it refuses a readable method without a VALUE)."""
+    from pythonoscquery.osc_query_browser import OSCQueryListener
+    from pythonoscquery.osc_query_client import OSCQueryClient
+    from pythonoscquery.shared.osc_access import OSCAccess
+
+    listener = OSCQueryListener()
+    browser = ServiceBrowser(zc, SERVICE_TYPE, listener)
+    try:
+        deadline = time.monotonic() + 10
+        while f"Breather {NAME}.{SERVICE_TYPE}" not in listener.oscjson_services and time.monotonic() < deadline:
+            time.sleep(0.1)
+        info = listener.oscjson_services.get(f"Breather {NAME}.{SERVICE_TYPE}")
+        assert info is not None, f"python-oscquery saw: {list(listener.oscjson_services)}"
+        client = OSCQueryClient(info)
+        host = client.get_host_info()
+        assert host is not None and host.name == f"Breather {NAME}" and host.osc_ip == "127.0.0.1"
+        root = client.query_node("/")
+        assert root is not None
+        paths = {node.full_path for node in root}
+        assert {mirror_address(NAME, value) for value in MIRROR_VALUES} <= paths
+        lung = root.find_subnode(mirror_address(NAME, "lung"))
+        assert lung is not None and lung.access is OSCAccess.READONLY_VALUE, "the idle character sends frames"
+        assert lung.value is not None and isinstance(lung.value[0], float)
+    finally:
+        browser.cancel()
+
+
 @pytest.fixture(scope="module")
 def published():
     port = free_tcp_and_udp_port()
@@ -98,7 +127,7 @@ def published():
     proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "oscquery.scd", env)
     lines, reader = read_lines(proc)
     try:
-        yield {"port": port, "lines": lines, "found": found, "proc": proc}
+        yield {"port": port, "lines": lines, "found": found, "proc": proc, "zeroconf": zc}
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -145,6 +174,8 @@ def test_a_client_finds_reads_and_follows_a_published_character(published):
     assert character["CONTENTS"]["state"]["RANGE"] == [{"MIN": 0, "MAX": 3}]
     assert character["CONTENTS"]["lung"]["RANGE"][0]["MIN"] < 0 < character["CONTENTS"]["lung"]["RANGE"][0]["MAX"]
     ranges = {v: character["CONTENTS"][v]["RANGE"][0] for v in MIRROR_VALUES}
+
+    browse_with_python_oscquery(published["zeroconf"])
 
     # Bad requests: a clear answer, and the server goes on.
     status, message = get(port, f"/breather/{NAME}/liver")
