@@ -105,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     voices.set_defaults(run=_run_voices)
     voices.add_argument("--json", action="store_true", help="print one JSON array of voices")
     voices.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
-                        help="the TTS engine class (default pyttsx3 on espeak-ng)")
+                        help="the TTS engine class (default: espeak-ng and Piper, by voice id)")
 
     measure = commands.add_parser("measure", help="render one text with TTS and measure it")
     measure.set_defaults(run=_run_measure)
@@ -274,7 +274,7 @@ def _cache_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tts-timeout", type=argtypes.positive_number, default=tts.DEFAULT_TIMEOUT, metavar="S",
                         help=f"seconds a render may take (default {tts.DEFAULT_TIMEOUT:g})")
     parser.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
-                        help="the TTS engine class (default pyttsx3 on espeak-ng)")
+                        help="the TTS engine class (default: espeak-ng and Piper, by voice id)")
 
 
 def _renderer(args: argparse.Namespace, workers: int, start: bool = True) -> speech.SpeechRenderer:
