@@ -56,12 +56,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("counts", nargs="*", type=int, default=[8, 32, 128])
     parser.add_argument("--server", choices=["scsynth", "supernova", "both"], default="scsynth")
+    parser.add_argument("--voice", default="en-us",
+                        help="every character's voice (default en-us, espeak-ng; piper:en_US-joe-medium for the cost "
+                             "of a crowd of neural voices)")
     args = parser.parse_args()
     programs = ["scsynth", "supernova"] if args.server == "both" else [args.server]
-    print(f"{os.cpu_count()} cores; {WORDS} words a character, 60 frames a second each")
+    print(f"{os.cpu_count()} cores; {WORDS} words a character, 60 frames a second each, voice {args.voice}")
     for program in programs:
         for count in args.counts:
-            run = run_crowd(crowd_texts(count, WORDS), program=program, limit=120, timeout=300 + 2 * count)
+            run = run_crowd(crowd_texts(count, WORDS), program=program, limit=120, timeout=300 + 2 * count,
+                            voice=args.voice)
             if run.seconds <= 0:
                 print(run.output[-3000:])
                 print(f"{program} {count:4d}: the run did not finish")

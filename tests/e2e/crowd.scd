@@ -13,6 +13,9 @@ var spread = ("BREATHER_SPREAD".getenv ? "2").asFloat;
 var lead = ("BREATHER_LEAD".getenv ? "2").asFloat;
 var limit = ("BREATHER_LIMIT".getenv ? "120").asFloat;
 var wave = ("BREATHER_WAVE".getenv ? texts.size.asString).asInteger;
+// A crowd is where throughput is the point: espeak-ng's voice unless BREATHER_VOICE names another
+// (a Piper voice costs a core per TTS worker: tests/bench_crowd.py --voice measures it).
+var voice = "BREATHER_VOICE".getenv ? "en-us";
 var percentile = { |values, p| var sorted = values.asArray.sort; sorted[(p / 100 * (sorted.size - 1)).round.asInteger] };
 // A cache of the sidecar's own (a cold one, say), when BREATHER_SIDECAR_CACHE names it.
 "BREATHER_SIDECAR_CACHE".getenv !? { |dir| BreatherSidecar.extraArgs = ["--cache", dir] };
@@ -43,7 +46,7 @@ Routine {
 		1.exit;
 		inf.wait;
 	};
-	crowd.do { |b| b.lead = lead; b.addClient(client) };
+	crowd.do { |b| b.lead = lead; b.voice = voice; b.addClient(client) };
 	"CROWD READY % sclang % server % % lang % %".format(texts.size, thisProcess.pid, s.pid, Server.program.basename,
 		NetAddr.langPort, s.options.protocol).postln;
 	2.wait;  // quiet breathing first

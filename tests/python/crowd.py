@@ -107,9 +107,10 @@ class CrowdRun:
 
 
 def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, lead: float = 2.0,
-              limit: float = 120, timeout: float = 300, cold: bool = True) -> CrowdRun:
+              limit: float = 120, timeout: float = 300, cold: bool = True, voice: str = "en-us") -> CrowdRun:
     """Run the crowd (one character a text) and return what came of it. `cold`: the sidecar
-    starts with an empty render cache of its own, so that every group is synthesized."""
+    starts with an empty render cache of its own, so that every group is synthesized. `voice`:
+    espeak-ng's by default, where a crowd's throughput is the point."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
     sock.bind(("127.0.0.1", 0))
@@ -120,7 +121,7 @@ def run_crowd(texts: list[str], program: str = "scsynth", spread: float = 2.0, l
     env = {"BREATHER_SERVER_PORT": str(free_port()), "BREATHER_SIDECAR_PORT": str(free_port()),
            "BREATHER_CLIENT_PORT": str(sock.getsockname()[1]), "BREATHER_TEXTS_FILE": str(texts_file),
            "BREATHER_SERVER_PROGRAM": program, "BREATHER_SPREAD": str(spread), "BREATHER_LEAD": str(lead),
-           "BREATHER_LIMIT": str(limit)}
+           "BREATHER_LIMIT": str(limit), "BREATHER_VOICE": voice}
     if cold:
         env["BREATHER_SIDECAR_CACHE"] = str(Path(work.name) / "cache")
     proc, tmp = start_sclang(ROOT / "tests" / "e2e" / "crowd.scd", env)
