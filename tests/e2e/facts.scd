@@ -10,7 +10,7 @@ var more = BreatherJSON.write((
 	infoText: BreatherRender.infoText(BreatherRig.defaultFrameRate),
 	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
 	sentenceBreaks: BreathPlanner.sentenceBreaks,
-	answerGap: BreatherConversation.answerGap,
+	answerGap: BreatherConversation.answerGap, breathBelowSpeech: BreathPlanner.breathBelowSpeech,
 	// The default voice for a few languages: English ones, others, and none.
 	defaultVoices: ["", "en", "EN-GB", "en-us", "de", "fr-be", "zz", "eng"].collect { |lang| [lang, BreatherProtocol.defaultVoice(lang)] }
 )).drop(1).drop(-1);

@@ -1,7 +1,8 @@
 """The natural breathing of real offline renders: seeds, levels, air debt, presets, recordings.
 
 Each render here is a real `breather render` (sclang, scsynth in NRT mode, the sidecar with
-espeak-ng) of the demo passage, and the figures are those of the take's NAME-stats.json:
+its default voice, Piper's, and espeak-ng's where it says) of the demo passage, and the figures
+are those of the take's NAME-stats.json:
 
 - the same seed gives the same take, byte for byte; another seed another take;
 - amplitudeBreathingSound moves the breaths in dB steps (half of it: -6 dB against the speech);
@@ -57,6 +58,16 @@ def test_the_same_seed_gives_the_same_take_and_another_seed_another(default_take
     assert same, "the default seed is 1, and a seed's take is repeatable"
     assert (tmp_path / "again" / "passage-frames.csv").read_text() == (out / "passage-frames.csv").read_text()
     assert (tmp_path / "other" / "passage.wav").read_bytes() != (out / "passage.wav").read_bytes()
+
+
+@pytest.mark.sclang
+@pytest.mark.tts
+@pytest.mark.parametrize("voice", ["", "en-us"])
+def test_the_breaths_sit_as_far_below_the_speech_whichever_voice_speaks(default_take, tmp_path, facts, voice):
+    """The neural voice (the default) and espeak-ng's: breaths within 2 dB of BreathPlanner's target."""
+    figures = default_take[1] if not voice else render(tmp_path / "espeak", "--voice", voice)
+    assert figures["spoken_by"]["engine"] == ("espeak-ng" if voice else "piper")
+    assert figures["breath_to_speech_db"] == pytest.approx(facts["breathBelowSpeech"], abs=2.0)
 
 
 @pytest.mark.parametrize("seed", ["-1", "2147483648", "one"])

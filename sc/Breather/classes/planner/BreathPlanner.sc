@@ -38,7 +38,9 @@ BreathPlanner {
 	// with Equation 1's default amplitudes, puts ours near 18 dB below (measured over
 	// examples/passage.txt, the median of the groups): audible on headphones, not a gasp.
 	// amplitudeBreathingSound scales both amplitudes, so each doubling of it is +6 dB.
-	classvar <breathLevel = 0.28;
+	// breathBelowSpeech is that target, in dB: both voices' takes must keep within 2 dB of it
+	// (tests/python/test_natural_render.py).
+	classvar <breathLevel = 0.28, <breathBelowSpeech = -18;
 	// Deeper breaths sound louder: loudness = sqrt(volume / typicalBreath), within breathLoudnessRange.
 	classvar <typicalBreath = 0.15, <breathLoudnessRange = #[0.5, 1.6];
 	// Nostrils and mouth open on a trapezoid: these shares of the inspiration.
