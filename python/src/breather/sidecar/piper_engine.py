@@ -44,6 +44,7 @@ from piper.config import PiperConfig
 
 from breather.protocol import DEFAULT_RATE
 from breather.sidecar import piper_voices
+from breather.sidecar.measure import THRESHOLD_DB
 from breather.sidecar.tts import SAMPLE_BYTES, TTSError, TTSRequestError, Voice
 
 log = logging.getLogger("breather.piper")
@@ -58,6 +59,10 @@ NOISE_SECONDS = 60.0
 MAX_PHONEME_IDS = 8192
 MAX_VALUES_PER_ID = 8  # more values a phoneme id than this: a noise of frames, not of ids
 PROBE_TEXT = "Hello there."
+# Piper leaves a floor of a few 16-bit steps after the speech, where espeak-ng's files are silent:
+# past this long after the last voiced sample (measure.THRESHOLD_DB) its samples are set to 0, so
+# that a take is silent between a character's groups (the decay before it is kept).
+TAIL_SECONDS = 0.05
 
 
 def session_options() -> onnxruntime.SessionOptions:
@@ -287,11 +292,15 @@ class PiperEngine:
                       for chunk in loaded.synthesize(text, SynthesisConfig(length_scale=length_scale, volume=volume))]
         finally:
             loaded.rng = None
+        samples = np.frombuffer(b"".join(chunks), dtype=np.int16).copy()
+        voiced = np.flatnonzero(np.abs(samples.astype(np.int32)) >= 32768 * 10 ** (THRESHOLD_DB / 20))
+        if voiced.size:
+            samples[voiced[-1] + 1 + round(TAIL_SECONDS * loaded.config.sample_rate):] = 0
         with wave.open(path, "wb") as out:
             out.setnchannels(1)
             out.setsampwidth(SAMPLE_BYTES)
             out.setframerate(loaded.config.sample_rate)
-            out.writeframes(b"".join(chunks))
+            out.writeframes(samples.tobytes())
 
 
 def _one_line(error: BaseException) -> str:

@@ -208,6 +208,10 @@ def noise_seed(seed: int, text: str, length_scale: float, voice_id: str) -> int:
     return int.from_bytes(hashlib.sha256(blob.encode("utf-8")).digest()[:16], "big")
 
 
+# What the engine writes, beyond Piper's own samples (piper_engine.TAIL_SECONDS): a new one renders anew.
+RENDER_FORMAT = 2
+
+
 def engine_version() -> str:
     """Names Piper's version for cache keys: a new Piper or onnxruntime renders anew."""
     from importlib.metadata import PackageNotFoundError, version
@@ -217,7 +221,8 @@ def engine_version() -> str:
             return version(name)
         except PackageNotFoundError:
             return "?"
-    return f"piper-tts {of('piper-tts')}; onnxruntime {of('onnxruntime')}; onnx {of('onnx')}; noise 1"
+    return (f"piper-tts {of('piper-tts')}; onnxruntime {of('onnxruntime')}; onnx {of('onnx')}; "
+            f"noise 1; tail {RENDER_FORMAT}")
 
 
 def _one_line(error: BaseException) -> str:

@@ -30,6 +30,7 @@ import importlib
 import inspect
 import multiprocessing
 import multiprocessing.connection
+import os
 import queue
 import threading
 import time
@@ -324,7 +325,14 @@ def _takes_seed(render: Callable[..., Any]) -> bool:
         return False
 
 
+# A TTS worker runs below the audio server's priority: a neural voice takes a core while it
+# speaks, and the server's and sclang's frames must never wait for it.
+WORKER_NICENESS = 10
+
+
 def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) -> None:
+    with contextlib.suppress(OSError):
+        os.nice(WORKER_NICENESS)
     try:
         engine = load_engine_class(engine_spec)()
         voices: list[Voice] = list(engine.voices())
