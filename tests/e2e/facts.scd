@@ -11,8 +11,7 @@ var more = BreatherJSON.write((
 	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
 	sentenceBreaks: BreathPlanner.sentenceBreaks,
 	answerGap: BreatherConversation.answerGap, breathBelowSpeech: BreathPlanner.breathBelowSpeech,
-	// The default voice for a few languages: English ones, others, and none.
-	defaultVoices: ["", "en", "EN-GB", "en-us", "de", "fr-be", "zz", "eng"].collect { |lang| [lang, BreatherProtocol.defaultVoice(lang)] }
+	neuralVoice: BreatherProtocol.neuralVoice
 )).drop(1).drop(-1);
 ("FACTS {\"protocol\": %, \"version\": %, \"urgencyFactor\": %, \"defaultLengthUtterance\": %, "
 	"\"secondsPerSyllable\": %, \"defaultRate\": %, \"markers\": [%], \"valueNames\": [%], \"styles\": [%], \"defaultStyle\": %, \"defaultSeed\": %, \"maxSeed\": %, \"presets\": [%], \"mirror\": %, %}").format(

@@ -1,8 +1,8 @@
 """The natural breathing of real offline renders: seeds, levels, air debt, presets, recordings.
 
 Each render here is a real `breather render` (sclang, scsynth in NRT mode, the sidecar with
-its default voice, Piper's, and espeak-ng's where it says) of the demo passage, and the figures
-are those of the take's NAME-stats.json:
+espeak-ng, and the neural Piper voice where it says) of the demo passage, and the figures are
+those of the take's NAME-stats.json:
 
 - the same seed gives the same take, byte for byte; another seed another take;
 - amplitudeBreathingSound moves the breaths in dB steps (half of it: -6 dB against the speech);
@@ -62,11 +62,11 @@ def test_the_same_seed_gives_the_same_take_and_another_seed_another(default_take
 
 @pytest.mark.sclang
 @pytest.mark.tts
-@pytest.mark.parametrize("voice", ["", "en-us"])
+@pytest.mark.parametrize("voice", ["", "piper:en_US-joe-medium"])
 def test_the_breaths_sit_as_far_below_the_speech_whichever_voice_speaks(default_take, tmp_path, facts, voice):
-    """The neural voice (the default) and espeak-ng's: breaths within 2 dB of BreathPlanner's target."""
-    figures = default_take[1] if not voice else render(tmp_path / "espeak", "--voice", voice)
-    assert figures["spoken_by"]["engine"] == ("espeak-ng" if voice else "piper")
+    """espeak-ng's voice (the default) and the neural one: breaths within 2 dB of BreathPlanner's target."""
+    figures = default_take[1] if not voice else render(tmp_path / "piper", "--voice", voice)
+    assert figures["spoken_by"]["engine"] == ("piper" if voice else "espeak-ng")
     assert figures["breath_to_speech_db"] == pytest.approx(facts["breathBelowSpeech"], abs=2.0)
 
 

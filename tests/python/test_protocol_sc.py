@@ -105,9 +105,6 @@ def test_the_planner_pauses_where_the_parser_ends_a_sentence(facts: dict) -> Non
         assert (first.brk in facts["sentenceBreaks"]) == (expected != "-"), text
 
 
-def test_the_default_voice_is_chosen_by_one_rule(facts: dict) -> None:
-    assert facts["defaultVoices"], "facts.scd gives the default voice of some languages"
-    for lang, voice in facts["defaultVoices"]:
-        assert protocol.default_voice(lang) == voice, lang
-    assert protocol.default_voice("") == protocol.NEURAL_VOICE
-    assert protocol.default_voice("de") == ""
+
+def test_the_neural_voice_is_named_alike(facts: dict) -> None:
+    assert facts["neuralVoice"] == protocol.NEURAL_VOICE

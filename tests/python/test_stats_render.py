@@ -45,7 +45,7 @@ def test_the_stats_agree_with_the_take(rendered):
     breaths = json.loads((out / "station-breaths.json").read_text())
     audio, rate = soundfile.read(str(out / "station.wav"), dtype="float32", always_2d=True)
     figures = json.loads((out / "station-stats.json").read_text())
-    assert figures.pop("spoken_by") == {"engine": "piper", "voice": "piper:en_US-joe-medium"}, "the default voice"
+    assert figures.pop("spoken_by") == {"engine": "espeak-ng", "voice": ""}, "the default voice, espeak-ng's"
     assert figures == stats.take_stats(breaths, audio, rate)
     assert figures["groups"] == len(breaths) >= 3
     assert figures["cycles"] == len(breaths) - 1

@@ -73,8 +73,8 @@ def _seed_option(parser: argparse.ArgumentParser) -> None:
 
 def _take_voice_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--voice", default="", metavar="ID",
-                        help="the voice that speaks, as `breather voices` lists it (default: the neural voice "
-                             f"{NEURAL_VOICE} for English, espeak-ng's for another language)")
+                        help="the voice that speaks, as `breather voices` lists it: e.g. the neural voice "
+                             f"{NEURAL_VOICE} (default: espeak-ng's)")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -45,15 +45,14 @@ TestBreatherGlides : UnitTest {
 		this.assertEquals(settings.seed, 7, "the seed given");
 		this.assertEquals(settings.style, BreatherProtocol.defaultStyle, "the default style");
 		this.assertException({ settings.voice = "en; rm -rf" }, Error, "a voice is a plain id");
-		this.assertEquals(settings.voice, BreatherProtocol.neuralVoice, "and stays as it was: the neural voice, for English");
-		settings.lang = "de";
-		this.assertEquals(settings.voice, "", "espeak-ng's own for another language");
+		this.assertEquals(settings.voice, "", "and stays as it was");
+		settings.voice = BreatherProtocol.neuralVoice;
+		this.assertEquals(settings.voice, "piper:en_US-joe-medium", "the neural voice is taken");
 		settings.voice = "en-gb";
 		this.assertEquals(settings.voice, "en-gb", "a voice asked for is the one");
 		settings.voice = "piper:/voices/my voice.onnx".replace(" ", "_");
 		this.assert(settings.voice.beginsWith("piper:/"), "a Piper voice may be named by its file");
 		settings.voice = "";
-		settings.lang = "";
 		this.assertException({ settings.style = \shouting }, Error, "an unknown style is refused");
 		this.assertException({ settings.seed = -1 }, Error, "so is a seed out of range");
 		this.assertException({ settings.markers = "xyz" }, Error, "and unknown markers");

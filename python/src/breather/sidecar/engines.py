@@ -37,24 +37,32 @@ class VoiceEngines:
         self._espeak_voices = [dataclasses.replace(v, engine=ESPEAK_NAME) for v in self.espeak.voices()]
         self.piper: Any = None
         self.piper_error = ""
-        try:
-            from breather.sidecar.piper_engine import PiperEngine
-        except ImportError as error:
-            self.piper_error = f"Piper is not installed ({error}): `make setup` installs it"
-        else:
-            self.piper = PiperEngine()
-            if self.preload:
-                try:
-                    self.piper.load(piper_voices.SHIPPED_ID)
-                except TTSRequestError as error:
-                    log.warning("the shipped Piper voice did not load: %s", error)
+        if self.preload:
+            piper = self._piper_or_none()
+            try:
+                if piper is not None:
+                    piper.load(piper_voices.SHIPPED_ID)
+            except TTSRequestError as error:
+                log.warning("the shipped Piper voice did not load: %s", error)
 
     def voices(self) -> list[Voice]:
-        piper = self.piper.voices() if self.piper is not None else []
-        return [*self._espeak_voices, *piper]
+        # The files' list (piper_voices) needs neither onnxruntime nor a model.
+        return [*self._espeak_voices, *piper_voices.list_voices()]
+
+    def _piper_or_none(self) -> Any:
+        """The Piper engine, made (and onnxruntime, onnx and piper imported: about a second and
+        80 MB) at its first use; None, with ``piper_error`` saying why, when it is not installed."""
+        if self.piper is None and not self.piper_error:
+            try:
+                from breather.sidecar.piper_engine import PiperEngine
+            except ImportError as error:
+                self.piper_error = f"Piper is not installed ({error}): `make setup` installs it"
+            else:
+                self.piper = PiperEngine()
+        return self.piper
 
     def _piper(self) -> Any:
-        if self.piper is None:
+        if self._piper_or_none() is None:
             raise TTSRequestError(self.piper_error)
         return self.piper
 

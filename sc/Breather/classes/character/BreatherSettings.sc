@@ -1,7 +1,7 @@
 /*
 BreatherSettings: what a character asks the sidecar with its breath groups, besides its
-parameters: the TTS `voice` (an id as `breather voices` lists them; unset, the default for
-the language, BreatherProtocol.defaultVoice) and `lang` (espeak-ng's names; "" is English),
+parameters: the TTS `voice` (an id as `breather voices` lists them, espeak-ng's or Piper's;
+"" for espeak-ng's default) and `lang` (espeak-ng's names; "" is English),
 the pause `markers`, the placement `style` (\reading, \spontaneous, \paper) and the `seed`
 of the breaths' variation (BreathVariation).
 
@@ -11,7 +11,7 @@ works from (Equation 1's, with the style and the seed), and `groupRequestArgs` t
 arguments of a /breather/group request for them.
 */
 BreatherSettings {
-	var voice = "", <lang = "", <markers = "", <style, <seed;
+	var <voice = "", <lang = "", <markers = "", <style, <seed;
 
 	*new { |seed| ^super.new.init(seed) }
 
@@ -20,10 +20,6 @@ BreatherSettings {
 		this.seed = argSeed ? BreathVariation.defaultSeed;
 	}
 
-	// The voice asked for, or the language's default: the voice that speaks.
-	voice { ^if(voice.isEmpty) { BreatherProtocol.defaultVoice(lang) } { voice } }
-
-	// "" goes back to the language's default.
 	voice_ { |string| voice = this.class.checkWord(string, "voice") }
 
 	lang_ { |string| lang = this.class.checkWord(string, "lang") }
@@ -46,6 +42,6 @@ BreatherSettings {
 	lowLevel { |params| ^params.lowLevel.put(\style, style).put(\seed, seed) }
 
 	groupRequestArgs { |textId, offset, low, serial = 0|
-		^BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, this.voice, style, serial)
+		^BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, serial)
 	}
 }
