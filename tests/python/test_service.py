@@ -466,6 +466,7 @@ def test_the_renders_of_a_text_stay_until_it_is_forgotten(sidecar_factory):
     client.close()
 
 
+@pytest.mark.slow  # waits out a TTS time-limit
 def test_a_hanging_engine_costs_one_bounded_wait(sidecar_factory):
     car = sidecar_factory("--tts-engine", "fake_engines:ScriptedEngine", "--tts-timeout", "1")
     client = OscClient(car.port)

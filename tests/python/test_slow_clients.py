@@ -14,6 +14,7 @@ import subprocess
 import time
 from typing import Any
 
+import pytest
 from commands import BREATHER
 from pythonosc.osc_message_builder import OscMessageBuilder
 from test_oscquery_cli import description, frame
@@ -143,6 +144,7 @@ def exit_time(proc: subprocess.Popen[Any]) -> float:
     return time.monotonic() - started
 
 
+@pytest.mark.slow  # a process started and stopped: seconds
 def test_sigterm_ends_the_viewer_at_once_with_a_page_that_stopped_reading():
     viewer = Tool("view", "--osc-port", "0", "--http-port", "0")
     port = int(viewer.url.rstrip("/").rpartition(":")[2])
@@ -210,6 +212,7 @@ def test_a_listen_client_that_stops_reading_misses_frames_not_events():
     assert after_events[0] >= after_frames[0] + 10 * event_bytes, "every event is still streamed"
 
 
+@pytest.mark.slow  # a process started and stopped: seconds
 def test_sigterm_ends_oscquery_at_once_with_a_listen_client_that_stopped_reading(tmp_path):
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as character:
         character.bind(("127.0.0.1", 0))
