@@ -110,12 +110,17 @@ async def flood_viewer(events_only: bool = False) -> tuple[Viewer, list[int], li
         sock.close()
 
 
-def test_a_page_that_stops_reading_misses_frames_not_events():
-    viewer, after_frames, after_events, event_bytes = asyncio.run(flood_viewer())
+def assert_frames_dropped_events_kept(server: Any, after_frames: list[int], after_events: list[int],
+                                     event_bytes: int) -> None:
+    """One stalled client: its frames stopped at the bound, each of the 10 events still queued."""
     assert len(after_frames) == 1
     assert after_frames[0] < loopback_http.SUPERSEDED_BACKLOG + SLACK, "frames were queued without bound"
-    assert viewer.skipped > 0
+    assert server.skipped > 0
     assert after_events[0] >= after_frames[0] + 10 * event_bytes, "every event is still queued"
+
+
+def test_a_page_that_stops_reading_misses_frames_not_events():
+    assert_frames_dropped_events_kept(*asyncio.run(flood_viewer()))
 
 
 def test_a_page_far_behind_is_cut_off_with_a_log_line(caplog):
@@ -205,11 +210,7 @@ async def flood_oscquery() -> tuple[OSCQueryServer, list[int], list[int], int]:
 
 
 def test_a_listen_client_that_stops_reading_misses_frames_not_events():
-    server, after_frames, after_events, event_bytes = asyncio.run(flood_oscquery())
-    assert len(after_frames) == 1
-    assert after_frames[0] < loopback_http.SUPERSEDED_BACKLOG + SLACK, "frames were queued without bound"
-    assert server.skipped > 0
-    assert after_events[0] >= after_frames[0] + 10 * event_bytes, "every event is still streamed"
+    assert_frames_dropped_events_kept(*asyncio.run(flood_oscquery()))
 
 
 @pytest.mark.slow  # a process started and stopped: seconds
