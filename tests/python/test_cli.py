@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from commands import BREATHER
 
+from breather.offline import batch
 from breather.protocol import DEFAULT_LENGTH_UTTERANCE, URGENCY_FACTOR
 from breather.sidecar.groups import breath_groups
 
@@ -131,3 +132,13 @@ def test_a_voice_that_is_no_voice_id_is_refused_before_anything_runs(cli, tmp_pa
     assert done.returncode == 2
     assert "voice" in done.stderr and "not a voice id" in done.stderr + done.stdout
     assert not (tmp_path / "out").exists(), "nothing was made"
+
+
+def test_batch_says_when_its_speakers_are_nobody(cli, tmp_path, monkeypatch):
+    """A speaker column and no --speakers file: one warning line, and the lines get the defaults."""
+    lines = tmp_path / "lines.csv"
+    lines.write_text('id,text,speaker\na,"Hello.",maria\n')
+    monkeypatch.setattr(batch, "run", lambda *args, **kwargs: batch.Summary(1, 1, 0, 0))
+    done = cli("batch", str(lines), "--out", str(tmp_path / "out"), "--no-plot")
+    assert done.returncode == 0, done.stderr
+    assert "names speakers, and no --speakers file" in done.stderr

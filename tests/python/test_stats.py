@@ -166,5 +166,5 @@ def test_the_plain_lines():
         "line: breath 20.0 dB below speech (median)",
     ]
     none = stats.summary_lines("one", stats.take_stats(GROUPS[:1], sound(GROUPS[:1]), RATE))
-    assert none[1] == "one: breath cycle n/a s mean, SD n/a s over 0 cycles"
+    assert none[1] == "one: breath cycle n/a mean, SD n/a over 0 cycles"
     assert none[3] == "one: r(inspiration, next speech) = n/a"

@@ -444,6 +444,9 @@ def _run_batch(args: argparse.Namespace) -> str:
         raise UsageError(str(error)) from None
     if not lines:
         raise UsageError(f"{args.lines} holds no lines")
+    if not args.speakers and any(line.speaker for line in lines):
+        sys.stderr.write(f"breather: warning: {args.lines} names speakers, and no --speakers file says who they "
+                         "are: their lines get the defaults\n")
     if not args.no_plot and not can_plot():
         raise UsageError(PLOT_MISSING, 1)
     bar = progress.Progress.for_terminal(args.quiet, unit="lines")

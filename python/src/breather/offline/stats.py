@@ -189,8 +189,8 @@ def stats_json(stats: dict[str, Any]) -> str:
 
 def summary_lines(name: str, stats: dict[str, Any]) -> list[str]:
     """The statistics as a few plain lines, each starting with the take's name."""
-    def number(value: float | None, form: str) -> str:
-        return "n/a" if value is None else format(value, form)
+    def number(value: float | None, form: str, unit: str = "") -> str:
+        return "n/a" if value is None else format(value, form) + unit
 
     def percent(value: float | None) -> str:
         return "n/a" if value is None else f"{value * 100:.1f}%"
@@ -198,8 +198,8 @@ def summary_lines(name: str, stats: dict[str, Any]) -> list[str]:
     level = stats["breath_to_speech_db"]
     return [
         f"{name}: {stats['groups']} breath groups, {percent(stats['at_punctuation'])} of breaths at punctuation",
-        f"{name}: breath cycle {number(stats['cycle_mean_s'], '.2f')} s mean, "
-        f"SD {number(stats['cycle_sd_s'], '.2f')} s over {stats['cycles']} cycles",
+        f"{name}: breath cycle {number(stats['cycle_mean_s'], '.2f', ' s')} mean, "
+        f"SD {number(stats['cycle_sd_s'], '.2f', ' s')} over {stats['cycles']} cycles",
         f"{name}: breathing in {percent(stats['inspiration_share'])} of the time",
         f"{name}: r(inspiration, next speech) = {number(stats['inspiration_speech_r'], '.3f')}",
         f"{name}: breath " + ("n/a" if level is None else
