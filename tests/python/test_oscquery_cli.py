@@ -59,12 +59,18 @@ def character_socket():
     sock.close()
 
 
-def test_it_serves_the_latest_values_and_streams_them(tmp_path, character_socket):
+def start_oscquery(tmp_path, character_socket) -> tuple[subprocess.Popen[str], int]:
+    """`breather oscquery` on a free port, for the character whose sclang `character_socket` plays."""
     path = tmp_path / "ada.json"
     path.write_text(json.dumps(description(character_socket.getsockname()[1])))
     port = free_tcp_and_udp_port()
     proc = subprocess.Popen([BREATHER, "oscquery", "--description", str(path), "--port", str(port), "--no-zeroconf"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc, port
+
+
+def test_it_serves_the_latest_values_and_streams_them(tmp_path, character_socket):
+    proc, port = start_oscquery(tmp_path, character_socket)
     try:
         assert proc.stdout is not None
         assert f"at http://127.0.0.1:{port}/" in proc.stdout.readline()
@@ -105,11 +111,7 @@ def test_it_refuses_a_bad_description_and_a_port_in_use(tmp_path, character_sock
 
 def test_web_pages_get_nothing_neither_a_get_nor_a_listen(tmp_path, character_socket):
     """Any page open in the user's browser could otherwise read the tree and LISTEN to the character."""
-    path = tmp_path / "ada.json"
-    path.write_text(json.dumps(description(character_socket.getsockname()[1])))
-    port = free_tcp_and_udp_port()
-    proc = subprocess.Popen([BREATHER, "oscquery", "--description", str(path), "--port", str(port), "--no-zeroconf"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc, port = start_oscquery(tmp_path, character_socket)
     try:
         assert proc.stdout is not None and f"at http://127.0.0.1:{port}/" in proc.stdout.readline()
         status, headers, _ = get_with_headers(port, "/")
