@@ -108,3 +108,12 @@ def test_the_planner_pauses_where_the_parser_ends_a_sentence(facts: dict) -> Non
 
 def test_the_neural_voice_is_named_alike(facts: dict) -> None:
     assert facts["neuralVoice"] == protocol.NEURAL_VOICE
+
+
+# The (voice, lang) pairs facts.scd asks BreatherProtocol.voiceFor about, in its order.
+VOICE_CASES = [("", ""), ("", "en"), ("", "EN_us"), ("", "en-gb"), ("", "de"), ("de", "en"), ("piper:x", "fr")]
+
+
+def test_the_default_voice_follows_one_rule(facts: dict) -> None:
+    assert facts["voicesFor"] == [protocol.voice_for(voice, lang) for voice, lang in VOICE_CASES]
+    assert facts["voicesFor"][:4] == [protocol.NEURAL_VOICE] * 3 + ["en-gb"]

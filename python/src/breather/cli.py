@@ -40,6 +40,7 @@ from breather.protocol import (
     NEURAL_VOICE,
     STYLES,
     URGENCY_FACTOR,
+    voice_for,
 )
 from breather.sidecar import cache, groups, service, speech, syllables, tts
 
@@ -104,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     voices = commands.add_parser("voices", help="list the TTS engine's voices: id, name, languages")
     voices.set_defaults(run=_run_voices)
     voices.add_argument("--json", action="store_true", help="print one JSON array of voices")
-    voices.add_argument("--tts-engine", default=tts.DEFAULT_ENGINE, metavar="MODULE:CLASS",
+    voices.add_argument("--tts-engine", default=tts.LISTING_ENGINE, metavar="MODULE:CLASS",
                         help="the TTS engine class (default: espeak-ng and Piper, by voice id)")
 
     measure = commands.add_parser("measure", help="render one text with TTS and measure it")
@@ -264,7 +265,8 @@ def _voice_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=argtypes.positive_number, default=float(DEFAULT_RATE), metavar="R",
                         help=f"speech rate in words per minute (default {DEFAULT_RATE:g})")
     parser.add_argument("--volume", type=float, default=1.0, metavar="V", help="TTS volume 0..1 (default 1)")
-    parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the engine's)")
+    parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the neural voice, "
+                        f"{NEURAL_VOICE})")
 
 
 def _cache_options(parser: argparse.ArgumentParser) -> None:
@@ -352,7 +354,7 @@ def _field(text: str) -> str:
 
 
 def _run_measure(args: argparse.Namespace) -> str:
-    settings = tts.VoiceSettings(args.rate, args.volume, args.voice)
+    settings = tts.VoiceSettings(args.rate, args.volume, voice_for(args.voice))
     try:
         settings.check()
     except ValueError as error:
@@ -473,7 +475,7 @@ def _check_voice(voice: str) -> None:
         return
     try:
         tts.VoiceSettings(voice=voice).check()
-        worker = tts.TTSWorker()
+        worker = tts.TTSWorker(tts.LISTING_ENGINE)
         try:
             tts.resolve_voice(voice, worker.voices)
         finally:

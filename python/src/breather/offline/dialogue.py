@@ -169,7 +169,7 @@ def _character(name: str, defaults: Character, number: int, pairs: dict[str, str
     return Character(name, preset, style, seed, voice, settings)
 
 
-def check_voices(script: Script, source: str, engine: str = tts.DEFAULT_ENGINE) -> None:
+def check_voices(script: Script, source: str, engine: str = tts.LISTING_ENGINE) -> None:
     """ScriptError for a cast voice the TTS engine does not have (the sidecar would say the
     turn without it, with estimated times and no sound); TTSError when the engine fails."""
     cast = [c for c in script.cast.values() if c.voice]

@@ -19,8 +19,9 @@ the same distribution as the graph's own, at the voice's default noise scales, s
 keeps its expressiveness. Which input is per phoneme id and which per frame, and how many
 values each takes, is found at load by a probe run (``_probe``), which also warms the session.
 
-**One core.** onnxruntime takes every core by default; the session runs sequentially on one
-thread, so a TTS worker never takes more than one core: parallelism is the pool's worker count.
+**Two threads.** onnxruntime takes every core by default; a session runs on ``THREADS``
+threads, niced with its worker (``tts.WORKER_NICENESS``), so that the audio server is served
+first whatever the workers do.
 """
 
 from __future__ import annotations
@@ -65,10 +66,16 @@ PROBE_TEXT = "Hello there."
 TAIL_SECONDS = 0.05
 
 
+# Two threads say a group 1.7 times as fast as one (measured: 0.62 s and 0.36 s for 6.5 s of
+# speech on 2 cores): a text's first group, said while the character breathes in for it
+# (0.4 s + 21 ms a syllable), then comes before the inspiration ends.
+THREADS = 2
+
+
 def session_options() -> onnxruntime.SessionOptions:
-    """One thread, in order: a worker takes one core at most."""
+    """``THREADS`` threads for an operator, one operator at a time."""
     options = onnxruntime.SessionOptions()
-    options.intra_op_num_threads = 1
+    options.intra_op_num_threads = THREADS
     options.inter_op_num_threads = 1
     options.execution_mode = onnxruntime.ExecutionMode.ORT_SEQUENTIAL
     return options

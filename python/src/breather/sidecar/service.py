@@ -80,6 +80,7 @@ from breather.protocol import (
     check_style,
     is_loopback,
     parse_request,
+    voice_for,
 )
 from breather.sidecar.groups import check_budget, parse_markers
 from breather.sidecar.speech import SpeechRenderer
@@ -231,7 +232,7 @@ class SidecarService:
             check_budget(request.length_utterance, request.urgency_limit)
             markers = parse_markers(request.markers or None)
             check_language(request.lang or "en")
-            settings = VoiceSettings(request.rate, request.volume, request.voice, request.seed)
+            settings = VoiceSettings(request.rate, request.volume, voice_for(request.voice, request.lang), request.seed)
             settings.check()
             style = check_style(request.style)
         except ValueError as error:

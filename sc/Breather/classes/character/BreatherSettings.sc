@@ -1,7 +1,9 @@
 /*
 BreatherSettings: what a character asks the sidecar with its breath groups, besides its
 parameters: the TTS `voice` (an id as `breather voices` lists them, espeak-ng's or Piper's;
-"" for espeak-ng's default) and `lang` (espeak-ng's names; "" is English),
+set to "" for the default: BreatherProtocol.voiceFor, the neural voice in English, espeak-ng
+in other languages; `voice` answers the voice that speaks) and `lang` (espeak-ng's names; ""
+is English),
 the pause `markers`, the placement `style` (\reading, \spontaneous, \paper) and the `seed`
 of the breaths' variation (BreathVariation).
 
@@ -11,7 +13,7 @@ works from (Equation 1's, with the style and the seed), and `groupRequestArgs` t
 arguments of a /breather/group request for them.
 */
 BreatherSettings {
-	var <voice = "", <lang = "", <markers = "", <style, <seed;
+	var asked = "", <lang = "", <markers = "", <style, <seed;
 
 	*new { |seed| ^super.new.init(seed) }
 
@@ -20,7 +22,10 @@ BreatherSettings {
 		this.seed = argSeed ? BreathVariation.defaultSeed;
 	}
 
-	voice_ { |string| voice = this.class.checkWord(string, "voice") }
+	// The voice that speaks: the one set, or the default of the language.
+	voice { ^BreatherProtocol.voiceFor(asked, lang) }
+
+	voice_ { |string| asked = this.class.checkWord(string, "voice") }
 
 	lang_ { |string| lang = this.class.checkWord(string, "lang") }
 
@@ -42,6 +47,6 @@ BreatherSettings {
 	lowLevel { |params| ^params.lowLevel.put(\style, style).put(\seed, seed) }
 
 	groupRequestArgs { |textId, offset, low, serial = 0|
-		^BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, voice, style, serial)
+		^BreathPlanner.groupRequestArgs(textId, offset, low, markers, lang, this.voice, style, serial)
 	}
 }
