@@ -73,7 +73,7 @@ def test_breather_format_describes_the_frame_field_by_field():
     assert frame["RANGE"][lung] == {"MIN": LUNG[0], "MAX": LUNG[1]}
     assert frame["UNIT"][[name for name, _ in MIRROR_FRAME].index("neck")] == "angle.degree"
     assert frame["UNIT"][1] == "time.second"
-    assert frame["RANGE"][-1] == {"VALS": [0, 1, 2, 3]}
+    assert frame["RANGE"][[name for name, _ in MIRROR_FRAME].index("state")] == {"VALS": [0, 1, 2, 3]}
     state = nodes[mirror_address("ada", "state")]
     assert state["TYPE"] == "sf" and state["RANGE"][0]["VALS"] == ["idle", "inspiration", "expiration", "hold"]
     assert sorted(p.rsplit("/", 1)[1] for p in nodes if p != frame["FULL_PATH"]) == \

@@ -14,9 +14,9 @@ TEXT = "Hello there. Bye."
 TIMELINE = ("index\tstart\tend\tinspiration_start\tinspiration_end\tspeech_start\tspeech_end\tvolume\tstatus\n"
             "0\t0\t13\t0.5\t1.0\t1.0\t1.75\t0.2\tok\n"
             "1\t13\t17\t1.75\t2.0\t2.0\t2.5\t0.1\tok\n")
-FRAMES_TSV = ("frame\ttime\tlung\tthorax\tabdomen\tneck\tnostril\tmouth\tstate\n"
-              "118\t0.0166666666666667\t0.123456789\t0.5\t0.25\t3.14159265\t0\t1\t2\n"
-              "119\t0.0333333333333333\t0.2\t0.5\t0.25\t3\t0.75\t0\t1\n")
+FRAMES_TSV = ("frame\ttime\tlung\tthorax\tabdomen\tneck\tnostril\tmouth\tstate\tjaw\tviseme\tvisemeNext\tvisemeBlend\n"
+              "118\t0.0166666666666667\t0.123456789\t0.5\t0.25\t3.14159265\t0\t1\t2\t0.5\t10\t14\t0.25\n"
+              "119\t0.0333333333333333\t0.2\t0.5\t0.25\t3\t0.75\t0\t1\t0\t0\t0\t0\n")
 
 
 def write_demo_work(work, frames=FRAMES_TSV):
@@ -26,17 +26,19 @@ def write_demo_work(work, frames=FRAMES_TSV):
 
 
 def render_frames(seconds: float) -> np.ndarray:
-    values = np.zeros((int(30 * seconds) + 5, 7), dtype=np.float32)
+    values = np.zeros((int(30 * seconds) + 5, len(protocol.MIRROR_VALUES)), dtype=np.float32)
     values[:, 0] = np.arange(values.shape[0]) / 100  # lung
     values[:, 6] = 1  # inspiration
     return values
 
 
 def frames_of(values: np.ndarray, rate: float) -> list[Frame]:
-    """The frames of rows of seven control values, `rate` a second: what FramesFile must read."""
+    """The frames of rows of control values, `rate` a second: what FramesFile must read."""
     frames = []
-    for k, (lung, thorax, abdomen, neck, nostril, mouth, state) in enumerate(values.tolist()):
-        frames.append(Frame(k / rate, protocol.state_label(state), lung, thorax, abdomen, neck, nostril, mouth, k + 1))
+    for k, (lung, thorax, abdomen, neck, nostril, mouth, state, jaw, viseme, following, blend) in enumerate(
+            values.tolist()):
+        frames.append(Frame(k / rate, protocol.state_label(state), lung, thorax, abdomen, neck, nostril, mouth, k + 1,
+                            jaw, round(viseme), round(following), blend))
     return frames
 
 
@@ -60,18 +62,19 @@ def write_render_work(work, info="frameRate\t30\nsampleRate\t48000\n", seconds=1
 def test_the_demo_frames_become_the_offline_csv_format(tmp_path):
     write_demo_work(tmp_path)
     take = report.take_from_demo("demo", TEXT, tmp_path)
-    assert take.frames[0] == Frame(0.0166666666666667, "expiration", 0.123456789, 0.5, 0.25, 3.14159265, 0, 1, 118)
+    assert take.frames[0] == Frame(0.0166666666666667, "expiration", 0.123456789, 0.5, 0.25, 3.14159265, 0, 1, 118,
+                                   0.5, 10, 14, 0.25)
     assert takefiles.frames_csv(take.frames) == (
-        "time,state,lung,thorax,abdomen,neck,nostril,mouth,frame\n"
-        "0.016667,expiration,0.123457,0.500000,0.250000,3.141593,0.000000,1.000000,118\n"
-        "0.033333,inspiration,0.200000,0.500000,0.250000,3.000000,0.750000,0.000000,119\n")
+        "time,state,lung,thorax,abdomen,neck,nostril,mouth,frame,jaw,viseme,visemeNext,visemeBlend\n"
+        "0.016667,expiration,0.123457,0.500000,0.250000,3.141593,0.000000,1.000000,118,0.500000,10,14,0.250000\n"
+        "0.033333,inspiration,0.200000,0.500000,0.250000,3.000000,0.750000,0.000000,119,0.000000,0,0,0.000000\n")
     assert [b["text"] for b in take.breaths] == ["Hello there. ", "Bye."]
 
 
 @pytest.mark.parametrize("frames, message", [
     ("time,state,lung\n", "does not start with the header"),
-    (FRAMES_TSV + "120\t0.05\tx\t0\t0\t0\t0\t0\t0\n", "line 4: not nine numbers"),
-    (FRAMES_TSV + "121\t0.05\t0\n", "line 4: not nine numbers"),
+    (FRAMES_TSV + "120\t0.05\tx\t0\t0\t0\t0\t0\t0\t0\t0\t0\t0\n", "line 4: not 13 numbers"),
+    (FRAMES_TSV + "121\t0.05\t0\n", "line 4: not 13 numbers"),
 ])
 def test_malformed_frames_tsv_is_named(tmp_path, frames, message):
     write_demo_work(tmp_path, frames)
@@ -88,7 +91,8 @@ def test_offline_frames_follow_the_frame_rate_of_info_tsv(tmp_path):
     assert {f.state for f in take.frames} == {"inspiration"}
     header = takefiles.frames_csv(take.frames).splitlines()[0]
     assert header.split(",") == FRAME_COLUMNS == list(protocol.FRAME_COLUMNS) == [
-        "time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame"]
+        "time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame",
+        "jaw", "viseme", "visemeNext", "visemeBlend"]
 
 
 @pytest.mark.parametrize("info, message", [

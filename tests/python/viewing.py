@@ -60,11 +60,13 @@ def _content(dgram: bytes) -> Any:
 
 
 def frame(name: str, counter: int, lung: float, state: State = State.IDLE, rate: float = 60.0,
-          neck: float | None = None, nostril: float = 0.0, mouth: float = 0.0) -> bytes:
-    """``/breather/<name>/frame``: thorax and abdomen follow the lung as the rig's defaults do."""
+          neck: float | None = None, nostril: float = 0.0, mouth: float = 0.0, jaw: float = 0.0,
+          viseme: int = 0) -> bytes:
+    """``/breather/<name>/frame``: thorax and abdomen follow the lung as the rig's defaults do; the
+    mouth holds `viseme` (blending into nothing)."""
     values = {"lung": lung, "thorax": lung / 0.2 * 0.3, "abdomen": lung / 0.2 * 0.3,
               "neck": lung / 0.2 * 3 if neck is None else neck, "nostril": nostril, "mouth": mouth,
-              "state": float(state)}
+              "state": float(state), "jaw": jaw, "viseme": float(viseme), "visemeNext": 0.0, "visemeBlend": 0.0}
     return message(mirror_address(name, "frame"), counter, (counter - 1) / rate,
                    *(float(values[v]) for v in MIRROR_VALUES))
 

@@ -376,10 +376,20 @@ MIRROR_PREFIX = "/breather"
 # finer than that would interpolate between frames and add nothing.
 DEFAULT_FRAME_RATE = 60
 MAX_FRAME_RATE = 1000
-MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state")
+# The mouth's shape from the speech's phonemes came last (so that older clients read the first
+# seven as before): the jaw (0..1), the viseme (VISEMES, as its index), the one it blends into
+# and that one's weight (0..1).
+MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state",
+                                  "jaw", "viseme", "visemeNext", "visemeBlend")
+# The mouth shapes, as Oculus/Meta visemes: a shape's index is its code in the viseme signals
+# (BreatherProtocol.visemes is the same list, held to it by a test). PP: p b m, the lips closed;
+# FF: f v; TH; DD: t d; kk: k g; CH: ch j sh; SS: s z; nn: n l; RR: r; the vowels aa, E, ih, oh, ou.
+VISEMES: tuple[str, ...] = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou")
 # The columns of a take's NAME-frames.csv (``takefiles`` writes it, ``keys`` reads it): a frame's
-# time and state, its six control values, and its counter.
-FRAME_COLUMNS: tuple[str, ...] = ("time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame")
+# time and state, its six control values, its counter, then (added later, at the end) the mouth's
+# shape: jaw, viseme, visemeNext, visemeBlend.
+FRAME_COLUMNS: tuple[str, ...] = ("time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame",
+                                  "jaw", "viseme", "visemeNext", "visemeBlend")
 # /breather/<name>/frame: the counter, the frame's time (seconds since the character started,
 # on the events' clock: its bundle's time tag less the character's latency), then the seven
 # values; the state travels as its code (State).

@@ -2,9 +2,10 @@
 // to the server, and the offline renderer writes them into its Score. A sound designer can
 // edit this file and run Breather.loadSynthDefs(s) again, live, without recompiling.
 //
-// breatherControl  one per character: writes lung, thorax, abdomen, neck, nostril, mouth and
-//                  the state (its code in BreatherProtocol.stateNames) to a 7-channel
-//                  audio bus; the state comes in the same bundles as the ramps, so frames
+// breatherControl  one per character: writes lung, thorax, abdomen, neck, nostril, mouth,
+//                  the state (its code in BreatherProtocol.stateNames), jaw, viseme,
+//                  visemeNext and visemeBlend (BreatherMirror.valueNames) to an audio bus,
+//                  a channel each; the state comes in the same bundles as the ramps, so frames
 //                  carry it in step with the values. The lung follows the paper's linear functions:
 //                  a slew limiter climbs to `target` at `up` per second (volumeLung /
 //                  lengthInspiration) and falls at `down` per second (volumeLung /
@@ -12,7 +13,9 @@
 //                  maxima, a full speech breath being BreatherMapping.fullBreath (0.2) of
 //                  vital capacity. Nostril and
 //                  mouth open on a trapezoid during the inspiration; the mouth also follows
-//                  the speech's amplitude.
+//                  the speech's amplitude. The jaw and the visemes come from the mouth
+//                  track on `mouthBus` (breatherMouthTrack); the jaw also opens with the
+//                  mouth for the in-breath.
 // breatherBreath   one inspiration sound: a take of the nose and of the mouth sounds, each
 //                  at its own loudness, through a high shelf of `bright` dB (the breath's
 //                  variation), under one trapezoid envelope.
@@ -21,12 +24,17 @@
 //                  to 0 (Breather.stop sends both, from BreathPlanner.stopFade; interrupt
 //                  and skip from BreathPlanner.interruptFade): no click.
 //                  The fade starts at full level, so the first sample is not delayed.
+// breatherMouthTrack  the mouth track of one utterance (the sidecar's 4-channel file at
+//                  1 kHz: viseme, visemeNext, visemeBlend, jaw), from the frame of the
+//                  speech's first voiced sample, started in the same bundle as its
+//                  breatherSpeech, so in the same control block; it fades and frees with it.
+//                  No interpolation: a viseme is a code, and each step is a millisecond.
 // breatherMirror   samples the control bus at `rate` and sends it to the language, and
 //                  answers marks, by which the language times each frame (BreatherFrameClock).
 // breatherStem     (offline) copies the speech to its own output channel.
 // breatherFrames   (offline) writes the control values at each frame time into buffers.
 [
-	SynthDef(\breatherControl, { |out = 0, speechBus = 0, volumeThorax = 0.3, volumeAbdomen = 0.3,
+	SynthDef(\breatherControl, { |out = 0, speechBus = 0, mouthBus = 0, volumeThorax = 0.3, volumeAbdomen = 0.3,
 		neck = 3, flare = 0.18, mouthOpen = 0.42, openAttack = 0.15, openSustain = 0.3,
 		openRelease = 0.15, jaw = 4|
 		// jaw: the mouth's opening per unit of the speech's amplitude: a follower level of
@@ -36,8 +44,10 @@
 		var breath = lung / BreatherMapping.fullBreath;
 		var open = EnvGen.ar(Env([0, 1, 1, 0], [openAttack, openSustain, openRelease]), \t_open.tr(0));
 		var speaking = Amplitude.ar(In.ar(speechBus), 0.01, 0.08) * jaw;
+		var track = In.ar(mouthBus, 4);  // viseme, visemeNext, visemeBlend, jaw; 0 (sil) when silent
 		Out.ar(out, [lung, breath * volumeThorax, breath * volumeAbdomen, breath * neck,
-			open * flare, max(open * mouthOpen, speaking.min(1)), \phase.ar(0)]);
+			open * flare, max(open * mouthOpen, speaking.min(1)), \phase.ar(0),
+			max(open * mouthOpen, track[3]), track[0], track[1], track[2]]);
 	}),
 
 	SynthDef(\breatherBreath, { |out = 0, noseBuf = 0, mouthBuf = 0, noseAmp = 0.15, mouthAmp = 0.35,
@@ -64,29 +74,38 @@
 		Out.ar(speechBus, sig);
 	}),
 
+	SynthDef(\breatherMouthTrack, { |mouthBus = 0, buf = 0, startPos = 0, gate = 1, fade = 0.01|
+		var env = EnvGen.ar(Env.cutoff(fade), gate, doneAction: Done.freeSelf);
+		var frame = Sweep.ar(0, BufSampleRate.ir(buf)) + startPos;
+		var track = BufRd.ar(4, buf, frame.min(BufFrames.ir(buf) - 1), loop: 0, interpolation: 1);
+		// Done at the track's end, which is the speech file's end.
+		Line.kr(0, 0, (BufFrames.ir(buf) - startPos).max(0) / BufSampleRate.ir(buf), doneAction: Done.freeSelf);
+		Out.ar(mouthBus, [track[0], track[1], track[2] * env, track[3] * env]);
+	}),
+
 	// The demo's recorder: the first two outputs to a file.
 	SynthDef(\breatherRecord, { |buf = 0| DiskOut.ar(buf, In.ar(0, 2)) }),
 
 	// Offline only: the speech alone, as a stem of the render.
 	SynthDef(\breatherStem, { |in = 0, out = 0| Out.ar(out, In.ar(in)) }),
 
-	// Offline only: the seven control values at each frame time, interleaved in a mono buffer,
+	// Offline only: the control values at each frame time, interleaved in a mono buffer,
 	// `chunk` frames in `bufA`, the next `chunk` in `bufB`, and so on (BreatherFrameFiles).
 	// Demand-rate writes, at the ticks only: half the cost of a BufWr at every sample.
 	SynthDef(\breatherFrames, { |in = 0, bufA = 0, bufB = 1, chunk = 3600, rate = 60|
-		var tick = Impulse.ar(rate);
-		Demand.ar(tick, 0, In.ar(in, 7).collect { |value, k|
-			Dbufwr(value, Ddup(chunk, Dseq([bufA, bufB], inf)), Dseq([Dseries(k, 7, chunk)], inf), 0)
+		var tick = Impulse.ar(rate), n = BreatherMirror.valueNames.size;
+		Demand.ar(tick, 0, In.ar(in, n).collect { |value, k|
+			Dbufwr(value, Ddup(chunk, Dseq([bufA, bufB], inf)), Dseq([Dseries(k, n, chunk)], inf), 0)
 		});
 	}),
 
-	// A frame at each tick: the seven values and the frame's count. A mark (`mark` set to its
+	// A frame at each tick: the values and the frame's count. A mark (`mark` set to its
 	// id, in a time-tagged bundle) answers at the first sample of its control block with its
 	// id, the count of the last frame and the samples since that frame's tick: what
 	// BreatherFrameClock turns into each frame's time. Counted as floats, frames are exact for
 	// 2^24 of them; the samples since a tick are fewer than a frame's.
 	SynthDef(\breatherMirror, { |in = 0, rate = 60|
-		var values = In.ar(in, 7);
+		var values = In.ar(in, BreatherMirror.valueNames.size);
 		var tick = Impulse.ar(rate);
 		var count = PulseCount.ar(tick);
 		var mark = T2A.ar(\mark.tr(0));

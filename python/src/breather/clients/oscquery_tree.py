@@ -36,6 +36,7 @@ from breather.protocol import (
     MIRROR_FRAME,
     MIRROR_INTERRUPTED,
     MIRROR_VALUES,
+    VISEMES,
     VMC_BLEND_APPLY,
     VMC_BLEND_VAL,
     VMC_BONE_POS,
@@ -87,6 +88,13 @@ class Span:
         lo = None if self.low is None or other.low is None else self.low + other.low
         hi = None if self.high is None or other.high is None else self.high + other.high
         return Span(lo, hi)
+
+    def times(self, other: Span) -> Span:
+        """The range of a product of one number of each range (closed ranges only)."""
+        if None in (self.low, self.high, other.low, other.high):
+            return Span(None, None)
+        ends = [a * b for a in (self.low, self.high) for b in (other.low, other.high)]  # type: ignore[operator]
+        return Span(min(ends), max(ends))
 
     def joined(self, other: Span) -> Span:
         lo = None if self.low is None or other.low is None else min(self.low, other.low)
@@ -184,12 +192,16 @@ def _spec(data: Any, key: str) -> ValueSpec:
 def _entry(data: Any, where: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise DescriptionError(f"{where} is an object")
-    source, target = data.get("from"), data.get("to")
-    if source not in MIRROR_VALUES:
+    source, target, weights = data.get("from"), data.get("to"), data.get("weights")
+    if source not in MIRROR_VALUES and not (source is None and weights is not None):
         raise DescriptionError(f"{where}: from must be one of {', '.join(MIRROR_VALUES)}")
     if not isinstance(target, str) or not target or len(target) > 256:
         raise DescriptionError(f"{where}: to must be a name")
     entry: dict[str, Any] = {"from": source, "to": target}
+    if weights is not None:  # a mouth shape, weighted from the visemes (BreatherMapping)
+        if not isinstance(weights, list) or len(weights) != len(VISEMES):
+            raise DescriptionError(f"{where}: weights are {len(VISEMES)} numbers, one a viseme")
+        entry["weights"] = [_number({"weight": w}, "weight", where) for w in weights]
     if "degrees" in data:  # a bone
         entry["degrees"] = _number(data, "degrees", where)
         for key in ("axis", "rest", "rise"):
@@ -229,8 +241,13 @@ def _insert(root: Node, leaf: Node) -> None:
 
 
 def _entry_span(entry: dict[str, Any], values: dict[str, ValueSpec]) -> Span:
-    """What an entry sends: its value × scale + offset over the value's range, held in min..max."""
-    return values[entry["from"]].span.scaled(entry["scale"], entry["offset"]).held(entry["min"], entry["max"])
+    """What an entry sends: its value × scale + offset over the value's range, held in min..max;
+    a mouth shape's value is its blended weight (within its weights' range), times the value
+    it is `from` if any."""
+    span = values[entry["from"]].span if entry["from"] is not None else Span(1.0, 1.0)
+    if "weights" in entry:
+        span = span.times(Span(min(0.0, *entry["weights"]), max(0.0, *entry["weights"])))
+    return span.scaled(entry["scale"], entry["offset"]).held(entry["min"], entry["max"])
 
 
 def _unit(spec: ValueSpec) -> str | None:
@@ -239,7 +256,8 @@ def _unit(spec: ValueSpec) -> str | None:
 
 def _entry_unit(entry: dict[str, Any], values: dict[str, ValueSpec]) -> str | None:
     """The value's unit when the entry sends it as it is; none (null) once scaled."""
-    return _unit(values[entry["from"]]) if entry["scale"] == 1 and entry["offset"] == 0 else None
+    plain = entry["scale"] == 1 and entry["offset"] == 0 and "weights" not in entry and entry["from"] is not None
+    return _unit(values[entry["from"]]) if plain else None
 
 
 def _field_range(name: str, kind: str, values: dict[str, ValueSpec]) -> tuple[dict[str, Any] | None, str | None]:

@@ -65,11 +65,16 @@ class Frame(NamedTuple):
     nostril: float
     mouth: float
     frame: int  # the frame counter
+    jaw: float = 0.0
+    viseme: int = 0  # protocol.VISEMES' index: 0 is sil
+    visemeNext: int = 0  # noqa: N815 - the column's name (protocol.FRAME_COLUMNS)
+    visemeBlend: float = 0.0  # noqa: N815
 
 
 FRAME_COLUMNS = list(Frame._fields)  # protocol.FRAME_COLUMNS: test_report holds the two together
-# A row of NAME-frames.csv, a Frame's fields in their order: times and values with six decimals.
-FRAME_ROW = "%.6f,%s," + ",".join(["%.6f"] * 6) + ",%d\n"
+# A row of NAME-frames.csv, a Frame's fields in their order: times and values with six decimals,
+# the visemes as their codes.
+FRAME_ROW = "%.6f,%s," + ",".join(["%.6f"] * 6) + ",%d,%.6f,%d,%d,%.6f\n"
 
 
 # A 16-bit sample n is n / PCM16_SCALE as a float (libsndfile's reading, and soundfile's).
@@ -78,7 +83,7 @@ PCM16_SCALE = 32768
 BLOCK_FRAMES = 1 << 18
 # Control frames made into Frames (as Python objects, about 4 MB), or rows of NAME-frames.csv, at a time.
 FRAME_BLOCK = 1 << 14
-FRAME_VALUES = len(MIRROR_VALUES)  # lung, thorax, abdomen, neck, nostril, mouth, state
+FRAME_VALUES = len(MIRROR_VALUES)  # lung, thorax, abdomen, neck, nostril, mouth, state, jaw, visemes
 
 
 class ReportError(ValueError):
@@ -216,11 +221,12 @@ class FramesFile(Sequence[Frame]):
 def _frames(values: np.ndarray, first: int, rate: float) -> Iterator[Frame]:
     labels: dict[float, str] = {}  # state code -> label, each made once
     for k, v in enumerate(values.tolist(), first):
-        lung, thorax, abdomen, neck, nostril, mouth, state = v[:FRAME_VALUES]
+        lung, thorax, abdomen, neck, nostril, mouth, state, jaw, viseme, following, blend = v[:FRAME_VALUES]
         label = labels.get(state)
         if label is None:
             label = labels[state] = state_label(state)
-        yield Frame(k / rate, label, lung, thorax, abdomen, neck, nostril, mouth, k + 1)
+        yield Frame(k / rate, label, lung, thorax, abdomen, neck, nostril, mouth, k + 1,
+                    jaw, round(viseme), round(following), blend)
 
 
 @dataclass(frozen=True)
@@ -306,11 +312,13 @@ def read_frames_tsv(path: Path) -> list[Frame]:
     frames = []
     for number, line in enumerate(lines[1:], 2):
         try:
-            frame, time, lung, thorax, abdomen, neck, nostril, mouth, state = line.split("\t")
+            frame, time, lung, thorax, abdomen, neck, nostril, mouth, state, jaw, viseme, following, blend = (
+                line.split("\t"))
             frames.append(Frame(float(time), state_label(float(state)), float(lung), float(thorax), float(abdomen),
-                                float(neck), float(nostril), float(mouth), int(frame)))
+                                float(neck), float(nostril), float(mouth), int(frame), float(jaw),
+                                round(float(viseme)), round(float(following)), float(blend)))
         except ValueError:
-            raise ReportError(f"{path}, line {number}: not nine numbers: {line[:80]!r}") from None
+            raise ReportError(f"{path}, line {number}: not {len(FRAMES_TSV_COLUMNS)} numbers: {line[:80]!r}") from None
     return frames
 
 

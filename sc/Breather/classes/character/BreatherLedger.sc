@@ -86,7 +86,7 @@ BreatherLedger {
 	// in): its text counts as done, as when spoken, and its speech buffer goes. Returns the group.
 	skipReady {
 		var group = this.spoken;
-		group[\buffer] !? { |buf| this.prFreeBuffer(buf) };
+		this.prFreeGroupBuffers(group);
 		^group
 	}
 
@@ -162,7 +162,7 @@ BreatherLedger {
 		prefetch = nil;
 		p !? {
 			sidecar.cancel(p[\id]);
-			p[\buffer] !? { |buf| this.prFreeBuffer(buf) };
+			this.prFreeGroupBuffers(p);
 		};
 	}
 
@@ -183,7 +183,7 @@ BreatherLedger {
 	// The server went away with its buffers: forget them, and ask again for a group not spoken.
 	serverLost {
 		running = false;
-		prefetch !? { |p| p[\buffer] = nil; p[\entry][\requested] = p[\offset] };
+		prefetch !? { |p| p[\buffer] = nil; p[\track] = nil; p[\entry][\requested] = p[\offset] };
 		prefetch = nil;
 		buffers.clear;
 	}
@@ -242,7 +242,8 @@ BreatherLedger {
 				if(prefetch === p and: { freed.not } and: { told } and: { (buf.numFrames ? 0) > 0 }) {
 					p[\buffer] = buf;
 					buffers.add(buf);
-					this.prReady(p);
+					p[\track] = this.prReadTrack(reply[\mouth]);
+					if(prefetch === p and: { freed.not }) { this.prReady(p) } { this.prFreeGroupBuffers(p) };
 				} {
 					buf.free;
 					if(prefetch === p and: { freed.not }) {
@@ -296,5 +297,26 @@ BreatherLedger {
 
 	prFreeBuffer { |buf|
 		if(buffers.includes(buf)) { buffers.remove(buf); buf.free };
+	}
+
+	// A group's speech and mouth track buffers, freed now.
+	prFreeGroupBuffers { |group|
+		[\buffer, \track].do { |key| group[key] !? { |buf| this.prFreeBuffer(buf) }; group[key] = nil };
+	}
+
+	// In a Routine: the mouth track at `path` read into a buffer, or nil (none, or unreadable:
+	// the group is spoken all the same, its mouth shut).
+	prReadTrack { |path|
+		var buf, told;
+		if(path.isNil or: { path.isEmpty }) { ^nil };
+		buf = Buffer.read(server, path);
+		told = BreatherSync.info(buf);
+		if(told and: { (buf.numFrames ? 0) > 0 } and: { buf.numChannels == BreatherRig.mouthTrackChannels }) {
+			buffers.add(buf);
+			^buf
+		};
+		"Breather %: the server could not read the mouth track %; the mouth stays shut".format(name, path).warn;
+		buf.free;
+		^nil
 	}
 }

@@ -15,6 +15,9 @@ BreatherProtocol {
 	classvar <neuralVoice = "piper:en_US-joe-medium";
 	// The languages it speaks ("" is English): a text in one of them is spoken by it by default.
 	classvar <neuralVoiceLanguages = #["", "en", "en-us"];
+	// The mouth shapes, as Oculus/Meta visemes: a shape's index is its code in the `viseme`
+	// and `visemeNext` signals (the sidecar's protocol.VISEMES is the same list).
+	classvar <visemes = #[\sil, \PP, \FF, \TH, \DD, \kk, \CH, \SS, \nn, \RR, \aa, \E, \ih, \oh, \ou];
 
 	*initClass {
 		var head = #[[\id, \i], [\replyPort, \i]];
@@ -31,7 +34,7 @@ BreatherProtocol {
 			'/breather/text/forgotten' -> #[[\id, \i], [\textId, \s], [\held, \i]],
 			'/breather/group/reply' -> #[[\id, \i], [\textId, \s], [\status, \s], [\start, \i], [\end, \i],
 				[\syllables, \i], [\break, \s], [\spoken, \s], [\path, \s], [\duration, \f],
-				[\speechStart, \f], [\speechEnd, \f], [\message, \s]],
+				[\speechStart, \f], [\speechEnd, \f], [\message, \s], [\mouth, \s]],
 			'/breather/error' -> #[[\id, \i], [\code, \s], [\message, \s]]
 		];
 		errorCodes = #["bad-request", "unknown-address", "unknown-text", "bad-offset", "bad-text",

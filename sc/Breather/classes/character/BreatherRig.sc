@@ -2,10 +2,11 @@
 BreatherRig: what one character holds on the server.
 
 A group with, in order, a group for the players of breath sounds and speech, the control
-synth that writes the six control signals and the state to a 7-channel audio bus, and the
-mirror synth that samples that bus for the language (offline: a synth that writes the
-frames into a buffer). Also a 1-channel bus that carries the speech to the control synth
-(the mouth follows it), and its breath takes (BreatherTakes): on a real server the set it
+synth that writes the control signals and the state to an audio bus (a channel each:
+BreatherMirror.valueNames), and the mirror synth that samples that bus for the language
+(offline: a synth that writes the frames into a buffer). Also a 1-channel bus that carries
+the speech to the control synth (the mouth follows it), a 4-channel one that carries the
+speech's mouth track to it (the jaw and the visemes), and its breath takes (BreatherTakes): on a real server the set it
 shares with every character there that plays the same BreathSounds, offline a set of its own.
 On supernova its group sits in the ParGroup the server's characters share (BreatherParallel),
 so that characters run in parallel.
@@ -21,7 +22,7 @@ It checks what a user routes (the outputs, the pan, the frame rate) and gives it
 signals as Buses (`bus`).
 */
 BreatherRig {
-	var <server, <controlBus, <speechBus, <takes, <parallel, <group, <players, <control, <mirrorSynth;
+	var <server, <controlBus, <speechBus, <mouthBus, <takes, <parallel, <group, <players, <control, <mirrorSynth;
 	// Where the sound goes: `out` (the first of two channels), or breath and speech apart
 	// (`breathOut`, `speechOut`, nil to follow `out`), at `pan` (-1..1).
 	var <frameRate, <out = 0, <breathOut, <speechOut, <pan = 0, <startedAt, nodeIDs;
@@ -88,8 +89,11 @@ BreatherRig {
 		^Bus.newFrom(controlBus, index, 1)
 	}
 
-	// Audio bus channels a character takes: its control signals and its speech.
-	*audioChannels { ^BreatherMirror.valueNames.size + 1 }
+	// Audio bus channels a character takes: its control signals, its speech and its mouth track.
+	*audioChannels { ^BreatherMirror.valueNames.size + 1 + this.mouthTrackChannels }
+
+	// The mouth track's channels: viseme, visemeNext, visemeBlend, jaw (breatherMouthTrack).
+	*mouthTrackChannels { ^4 }
 
 	// ServerOptions raised where they are too small for `characters` characters on one
 	// server (audio buses, nodes, buffers, real-time memory), and TCP for more than
@@ -137,17 +141,17 @@ BreatherRig {
 		^[
 			group.newMsg(target ? server.defaultGroup, \addToTail),
 			players.newMsg(group, \addToTail),
-			control.newMsg(group, [\out, controlBus.index, \speechBus, speechBus.index]
+			control.newMsg(group, [\out, controlBus.index, \speechBus, speechBus.index, \mouthBus, mouthBus.index]
 				++ BreathPlanner.controlSettings(low), \addToTail)
 		]
 	}
 
 	mirrorMessage { ^mirrorSynth.newMsg(group, [\in, controlBus.index, \rate, frameRate], \addToTail) }
 
-	ids { |speechNode, speechBuf, breathNode|
+	ids { |speechNode, speechBuf, breathNode, trackNode, trackBuf|
 		var sounds = this.sounds;
 		^(players: players.nodeID, control: control.nodeID, out: out, breathOut: breathOut ? out, speechOut: speechOut ? out,
-			pan: pan, speechBus: speechBus.index,
+			pan: pan, speechBus: speechBus.index, mouthBus: mouthBus.index, trackNode: trackNode, trackBuf: trackBuf,
 			noseBufs: this.noseBufs.collect(_.bufnum), mouthBufs: this.mouthBufs.collect(_.bufnum),
 			noseGains: sounds.nose.collect(_[\gain]), mouthGains: sounds.mouth.collect(_[\gain]),
 			speechNode: speechNode, speechBuf: speechBuf, breathNode: breathNode)
@@ -198,8 +202,8 @@ BreatherRig {
 		this.freeNodes(delay);
 		takes !? { takes.release(delay) };
 		parallel !? { parallel.release(delay) };
-		[controlBus, speechBus].do { |bus| bus !? { bus.free } };
-		takes = parallel = controlBus = speechBus = nil;
+		[controlBus, speechBus, mouthBus].do { |bus| bus !? { bus.free } };
+		takes = parallel = controlBus = speechBus = mouthBus = nil;
 	}
 
 	// On a running server, from a Routine: other breath sounds (shared with the characters
@@ -218,14 +222,15 @@ BreatherRig {
 		BreatherTakes.forget(server);
 		BreatherParallel.forget(server);
 		nodeIDs = nil;
-		group = players = control = mirrorSynth = takes = parallel = controlBus = speechBus = nil;
+		group = players = control = mirrorSynth = takes = parallel = controlBus = speechBus = mouthBus = nil;
 	}
 
-	// The control and speech buses; a message when the server has no room for them.
+	// The control, speech and mouth buses; a message when the server has no room for them.
 	prAllocateBuses {
 		controlBus = Bus.audio(server, BreatherMirror.valueNames.size);
 		speechBus = Bus.audio(server, 1);
-		if(controlBus.isNil or: { speechBus.isNil }) {
+		mouthBus = Bus.audio(server, this.class.mouthTrackChannels);
+		if(controlBus.isNil or: { speechBus.isNil } or: { mouthBus.isNil }) {
 			^"the server has no room for % more audio bus channels (options.numAudioBusChannels is %; "
 			"a character takes %)".format(this.class.audioChannels, server.options.numAudioBusChannels, this.class.audioChannels)
 		};

@@ -312,13 +312,16 @@ BreatherStateMachine {
 	}
 
 	prExpire { |time|
-		var group = ledger.spoken, reply = group[\reply], buf = group[\buffer];
+		var group = ledger.spoken, reply = group[\reply], buf = group[\buffer], track = group[\track];
 		var plan = BreathPlanner.groupPlan(reply, host.lowLevel, groupIndex, debt), ids;
 		plan[\volumeLung] = inspiration !? { inspiration[\level] } ? plan[\volumeLung];
 		debt = BreathPlanner.debtAfter(plan);
 		plan[\inspirationStart] = inspiration !? { inspiration[\start] } ? time;
 		buf !? { plan[\speechFrame] = (reply[\speechStart] * buf.sampleRate).round.asInteger };
-		ids = rig.ids(speechNode: if(buf.notNil) { server.nextNodeID }, speechBuf: buf !? { buf.bufnum });
+		if(buf.isNil) { track = nil };
+		track !? { plan[\trackFrame] = (reply[\speechStart] * track.sampleRate).round.asInteger };
+		ids = rig.ids(speechNode: if(buf.notNil) { server.nextNodeID }, speechBuf: buf !? { buf.bufnum },
+			trackNode: track !? { server.nextNodeID }, trackBuf: track !? { track.bufnum });
 		this.sendAt(time, BreathPlanner.expirationMessages(plan, ids));
 		inspiration = nil;
 		this.setState(\expiration, time);
@@ -328,7 +331,7 @@ BreatherStateMachine {
 			words: BreathPlanner.wordEnds(group[\entry][\string], reply[\start], reply[\end], plan[\lengthSpeech]));
 		spokenGroup[\event] = this.prAnnounceGroup(group, time, plan);
 		// Free the buffer once the server has played it to its end.
-		buf !? { ledger.releaseBuffer(buf, time + this.latency + (reply[\duration] - reply[\speechStart]) + freeMargin) };
+		[buf, track].do { |b| b !? { ledger.releaseBuffer(b, time + this.latency + (reply[\duration] - reply[\speechStart]) + freeMargin) } };
 		this.prAt(BreathPlanner.step(plan, plan[\inspirationStart], time)[\end], { |t|
 			this.prEndGroup(t, BreathPlanner.pauseAfter(reply, host.lowLevel))
 		});

@@ -68,7 +68,7 @@ BreatherFormat {
 			{ entries.collect { |e, i| [addresses[i], this.prValue(e, values)] } })
 	}
 
-	prValue { |e, values| ^((values[e[\index]] * e[\scale]) + e[\offset]).clip(e[\min], e[\max]).asFloat }
+	prValue { |e, values| ^BreatherMapping.entryValue(e, values).clip(e[\min], e[\max]).asFloat }
 
 	// The bone entries grouped by bone, in the order the bones first come: [name, rest, entries].
 	prBones { |table|

@@ -1,5 +1,5 @@
 /*
-BreatherMapping: the tables that say where each of a frame's seven values goes in an output
+BreatherMapping: the tables that say where each of a frame's values goes in an output
 format, and the check that a user's table is one.
 
 Each format but \breather has named tables (`tableNames`): \values has \values, \vmc has
@@ -12,6 +12,13 @@ positive turn about x pitches forward) and places it at rest + value × rise (me
 on one bone compose, and share its rest. Left out, `scale` is 1, `offset`, `rest` and `rise` are 0, `axis` is x,
 and min and max are the format's limits (`limits`).
 
+A mouth shape's entry weighs the visemes:
+	(visemes: (ou: 1, oh: 0.4), to: "U")
+sends the weight of the frame's viseme, blended into the next one's by visemeBlend
+((1 - blend) × w[viseme] + blend × w[visemeNext], a shape left out weighing 0), times the
+value `from` if it names one (the jaw, say: (from: \jaw, visemes: (sil: 1, aa: 1), to: "A")
+opens "A" as far as the jaw in an "ah" and for an in-breath), times scale, plus offset.
+
 `for(format, mapping)` gives the complete tables a client uses: the format's defaults, with
 any table the user gives in their place: `(blend: [...])` replaces the blendshapes and keeps
 the bones. A table may also be named: \arkit (`arkit`, onto Apple's ARKit blendshapes, for
@@ -21,19 +28,26 @@ with an Error that says what is wrong, before anything changes.
 */
 BreatherMapping {
 	classvar <tableNames, <defaults, <limits, <arkit, <arkitNames, <humanBones, <arkitTables;
+	classvar <vrmShapes, <arkitShapes, <faceTrackingShapes, visemeIndex;
 	// The share of vital capacity that makes a full speech breath: the control synth
 	// (breatherControl) moves thorax, abdomen and neck by lung / fullBreath.
 	classvar <fullBreath = 0.2;
 
 	*initClass {
+		Class.initClassTree(BreatherMirror);
+		Class.initClassTree(BreatherProtocol);
+		// viseme, visemeNext and visemeBlend come in this order (BreatherMirror.valueNames).
+		visemeIndex = BreatherMirror.valueNames.indexOf(\viseme);
+		this.prInitShapes;
 		tableNames = (breather: #[], values: #[\values], vmc: #[\blend, \bones], vrchat: #[\parameters]);
 		limits = (values: [-inf, inf], blend: [0, 1], parameters: [-1, 1]);
 		defaults = (
 			// One address per value: /breather/<name>/lung and so on, as they are.
-			values: #[\lung, \thorax, \abdomen, \neck, \nostril, \mouth, \state].collect { |v| (from: v, to: v.asString) },
-			// The VRM viseme "A" for the mouth; "Breath", a clip the avatar must have (see the
-			// help), for the lung: full at 0.4 of vital capacity, a deep breath.
-			blend: [(from: \mouth, to: "A"), (from: \lung, to: "Breath", scale: 2.5)],
+			values: BreatherMirror.valueNames.collect { |v| (from: v, to: v.asString) },
+			// The VRM 0.x mouth presets A I U E O from the visemes (vrmShapes); "Breath", a clip
+			// the avatar must have (see the help), for the lung: full at 0.4 of vital capacity,
+			// a deep breath.
+			blend: vrmShapes ++ [(from: \lung, to: "Breath", scale: 2.5)],
 			// The chest lifts back 2 degrees per unit of thorax; the neck pitches the head back
 			// by its own degrees.
 			bones: [(from: \thorax, to: "Chest", axis: [1, 0, 0], degrees: -2),
@@ -41,11 +55,16 @@ BreatherMapping {
 			// Avatar parameters, each 0..1 over its usual range (the neck over 0..10 degrees).
 			parameters: [(from: \lung, to: "BreatherLung", scale: 2.5), (from: \thorax, to: "BreatherThorax"),
 				(from: \abdomen, to: "BreatherAbdomen"), (from: \neck, to: "BreatherNeck", scale: 0.1),
-				(from: \nostril, to: "BreatherNostril"), (from: \mouth, to: "BreatherMouth")]
+				(from: \nostril, to: "BreatherNostril"), (from: \mouth, to: "BreatherMouth"), (from: \jaw, to: "BreatherJaw")]
+				// The mouth for avatars made for face tracking (VRChat's own Viseme parameter
+				// cannot be set over OSC): VRCFaceTracking's Unified Expressions.
+				++ faceTrackingShapes
 		);
-		// ARKit has no breath or torso channel: the breath shows in a slight puff of the cheeks.
-		arkit = [(from: \mouth, to: "jawOpen", min: 0, max: 1), (from: \nostril, to: "noseSneerLeft", min: 0, max: 1),
-			(from: \nostril, to: "noseSneerRight", min: 0, max: 1), (from: \lung, to: "cheekPuff", scale: 0.5, min: 0, max: 1)];
+		// ARKit has no breath or torso channel: the breath shows in a slight puff of the cheeks;
+		// the mouth takes its shapes from the visemes (arkitShapes).
+		arkit = [(from: \jaw, to: "jawOpen", min: 0, max: 1), (from: \nostril, to: "noseSneerLeft", min: 0, max: 1),
+			(from: \nostril, to: "noseSneerRight", min: 0, max: 1), (from: \lung, to: "cheekPuff", scale: 0.5, min: 0, max: 1)]
+			++ arkitShapes.collect { |e| e.copy.putAll((min: 0, max: 1)) };
 		// Where the ARKit table goes when the mapping is just \arkit.
 		arkitTables = (values: \values, vmc: \blend);
 		arkitNames = #[
@@ -72,14 +91,58 @@ BreatherMapping {
 			}.flat;
 	}
 
+	// The mouth shapes of each output, weighted from the visemes (BreatherProtocol.visemes):
+	// PP closes the lips, FF tucks the lower one, the vowels open, spread (ih, E) or round
+	// (oh, ou) them. The weights are a reading of the Oculus viseme reference images.
+	*prInitShapes {
+		// VRM 0.x: "A" opens as far as the jaw (in pauses too, for an in-breath).
+		vrmShapes = [
+			(from: \jaw, visemes: (sil: 1, aa: 1.3, E: 0.8, ih: 0.5, oh: 0.9, ou: 0.5, DD: 0.8, kk: 0.8, nn: 0.8, RR: 0.6,
+				TH: 0.8, CH: 0.6, SS: 0.5, FF: 0.3), to: "A"),
+			(visemes: (ih: 0.8, E: 0.3, SS: 0.3, CH: 0.2), to: "I"),
+			(visemes: (ou: 0.9, oh: 0.3, RR: 0.4, CH: 0.3), to: "U"),
+			(visemes: (E: 0.8, ih: 0.2, kk: 0.2, DD: 0.2, nn: 0.2), to: "E"),
+			(visemes: (oh: 0.9, ou: 0.3, RR: 0.2), to: "O")
+		];
+		arkitShapes = [
+			(visemes: (PP: 0.8), to: "mouthClose"),
+			(visemes: (PP: 0.5), to: "mouthPressLeft"), (visemes: (PP: 0.5), to: "mouthPressRight"),
+			(visemes: (ou: 0.6, oh: 0.5, CH: 0.7, RR: 0.3), to: "mouthFunnel"),
+			(visemes: (ou: 1, oh: 0.4, RR: 0.5, CH: 0.3), to: "mouthPucker"),
+			(visemes: (ih: 0.6, E: 0.4, SS: 0.4, kk: 0.2), to: "mouthStretchLeft"),
+			(visemes: (ih: 0.6, E: 0.4, SS: 0.4, kk: 0.2), to: "mouthStretchRight"),
+			(visemes: (FF: 0.8, PP: 0.2), to: "mouthRollLower"), (visemes: (PP: 0.3), to: "mouthRollUpper")
+		];
+		// The names avatar templates carry (FT/v2/..., floats 0..1; VRCFaceTracking's docs:
+		// docs.vrcft.io, "Unified Expressions").
+		faceTrackingShapes = [(from: \jaw, to: "FT/v2/JawOpen")] ++ [
+			["FT/v2/MouthClosed", \mouthClose], ["FT/v2/LipFunnel", \mouthFunnel], ["FT/v2/LipPucker", \mouthPucker],
+			["FT/v2/MouthStretchLeft", \mouthStretchLeft], ["FT/v2/MouthStretchRight", \mouthStretchRight],
+			["FT/v2/LipSuckLower", \mouthRollLower]
+		].collect { |pair| (visemes: arkitShapes.detect { |e| e[\to] == pair[1].asString }[\visemes], to: pair[0]) };
+	}
+
 	*valueNames { ^BreatherMirror.valueNames }
 
-	// The range and unit of each of the seven values, as ControlSpecs (units from OSCQuery's
+	// An entry's value from a frame's `values` (in BreatherMirror.valueNames' order): what a
+	// format sends for it, before its min and max.
+	*entryValue { |e, values|
+		var v = if(e[\index].notNil) { values[e[\index]] } { 1 };
+		e[\weights] !? { |w|
+			var shape = values[visemeIndex].round.asInteger.clip(0, w.size - 1);
+			var next = values[visemeIndex + 1].round.asInteger.clip(0, w.size - 1);
+			var blend = values[visemeIndex + 2].clip(0, 1);
+			v = v * (((1 - blend) * w[shape]) + (blend * w[next]));
+		};
+		^(v * e[\scale]) + e[\offset]
+	}
+
+	// The range and unit of each value, as ControlSpecs (units from OSCQuery's
 	// list, "" for none), taken from what bounds them: the lung goes from the deepest air debt
 	// below rest (BreathPlanner.maxDebt) to the largest breath (volumeRange); thorax, abdomen
 	// and neck are lung / fullBreath times their largest parameter; the nostrils and the mouth
 	// open at most by their largest amplitude (the mouth also to 1 with the speech); the state
-	// is its code. BreatherOSCQuery publishes them, a table's entries scale them.
+	// is its code, and so are the visemes. BreatherOSCQuery publishes them, a table's entries scale them.
 	*valueSpecs {
 		var lung = [BreathPlanner.maxDebt.neg, BreathPlanner.volumeRange[1]], breath = lung / fullBreath;
 		var upTo = { |key| BreathParams.specs[key].maxval };
@@ -90,7 +153,11 @@ BreatherMapping {
 			neck: ControlSpec(*(breath * upTo.(\amplitudeNeckMotion))).units_("angle.degree"),
 			nostril: ControlSpec(0, upTo.(\amplitudeNostrilFlare), units: ""),
 			mouth: ControlSpec(0, upTo.(\amplitudeMouthOpen).max(1), units: ""),
-			state: ControlSpec(0, BreatherProtocol.stateNames.size - 1, step: 1, units: "")
+			state: ControlSpec(0, BreatherProtocol.stateNames.size - 1, step: 1, units: ""),
+			jaw: ControlSpec(0, 1, units: ""),
+			viseme: ControlSpec(0, BreatherProtocol.visemes.size - 1, step: 1, units: ""),
+			visemeNext: ControlSpec(0, BreatherProtocol.visemes.size - 1, step: 1, units: ""),
+			visemeBlend: ControlSpec(0, 1, units: "")
 		)
 	}
 
@@ -143,17 +210,18 @@ BreatherMapping {
 	*prEntry { |table, entry, index|
 		var where = "entry % of table %".format(index, table.asCompileString), keys, done;
 		if(entry.isKindOf(Dictionary).not) { this.prFail("% is an Event, not %".format(where, entry.asCompileString)) };
-		keys = if(table == \bones) { #[\from, \to, \axis, \degrees, \rest, \rise] } { #[\from, \to, \scale, \offset, \min, \max] };
+		keys = if(table == \bones) { #[\from, \to, \axis, \degrees, \rest, \rise] } { #[\from, \to, \scale, \offset, \min, \max, \visemes] };
 		entry.keysDo { |key|
 			if(keys.includes(key).not) {
 				this.prFail("% has no key %; its keys are %".format(where, key.asCompileString, keys.collect(_.asCompileString).join(", ")))
 			}
 		};
-		if(this.valueNames.includes(entry[\from]).not) {
+		if(this.valueNames.includes(entry[\from]).not and: { entry[\from].notNil or: { entry[\visemes].isNil } }) {
 			this.prFail("% must say which value it is `from`: one of %, not %".format(where,
 				this.valueNames.collect(_.asCompileString).join(", "), entry[\from].asCompileString))
 		};
 		done = (from: entry[\from], to: this.prName(table, entry[\to], where));
+		entry[\visemes] !? { |weights| done[\weights] = this.prWeights(weights, where) };
 		if(table == \bones) {
 			done[\axis] = this.prVector(entry[\axis] ? [1, 0, 0], where, \axis);
 			if(done[\axis].every(_ == 0)) { this.prFail("% has an axis of length 0".format(where)) };
@@ -198,6 +266,20 @@ BreatherMapping {
 			}
 		};
 		^string
+	}
+
+	// A viseme name -> weight Event as an Array of weights in BreatherProtocol.visemes' order.
+	*prWeights { |weights, where|
+		var names = BreatherProtocol.visemes;
+		if(weights.isKindOf(Dictionary).not) {
+			this.prFail("%: visemes is an Event of viseme names to weights, not %".format(where, weights.asCompileString))
+		};
+		weights.keysDo { |key|
+			if(names.includes(key).not) {
+				this.prFail("%: % is not a viseme; the visemes are %".format(where, key.asCompileString, names.join(" ")))
+			}
+		};
+		^names.collect { |name| this.prNumber(weights[name] ? 0, where, name) }
 	}
 
 	*prNumber { |x, where, key, infinite = false|

@@ -1,7 +1,7 @@
 /*
 BreatherMirror: the control signals and events of one character, sent out as OSC.
 
-The mirror synth samples the 7-channel control bus `rate` times a second and sends each
+The mirror synth samples the control bus (a channel a value: `valueNames`) `rate` times a second and sends each
 frame to the language (SendReply; the server's BreatherReplies hands it here); this sends it on to every client, in the client's format
 (BreatherFormat: \breather, \values, \vmc or \vrchat), as one bundle time-tagged with the
 moment the frame's values are on the server's output: the clock of the events, which are
@@ -14,12 +14,16 @@ together however far the sample clock drifts from the system clock.
 In the \breather format a frame is /breather/<name>/frame: a counter (int, from 1, with no
 gaps across rebuilt mirror synths), the frame's time in seconds since the character started
 (its time tag less the latency, on the clock of the events' own times), then lung, thorax,
-abdomen, neck, nostril, mouth and the state (its code in BreatherProtocol.stateNames).
+abdomen, neck, nostril, mouth, the state (its code in BreatherProtocol.stateNames), and the
+mouth's shape from the speech's phonemes (they came last, so that older clients read the
+first seven as before): jaw (0..1), viseme (BreatherProtocol.visemes, as its index),
+visemeNext (the shape it blends into) and visemeBlend (0..1, visemeNext's weight).
 A client asks for the schema at /breather/<name>/handshake and gets
 /breather/<name>/handshake/reply.
 */
 BreatherMirror {
-	classvar <valueNames = #[\lung, \thorax, \abdomen, \neck, \nostril, \mouth, \state];
+	classvar <valueNames = #[\lung, \thorax, \abdomen, \neck, \nostril, \mouth, \state,
+		\jaw, \viseme, \visemeNext, \visemeBlend];
 	// Seconds between marks, and how many come at first, a tenth of a second apart.
 	classvar <markInterval = 0.5, <quickMarks = 10;
 	var <name, <server, clients, handshakeFunc;
@@ -110,7 +114,7 @@ BreatherMirror {
 		clients.clear;
 	}
 
-	// A frame from the mirror synth: its own count and the seven values.
+	// A frame from the mirror synth: its own count and the values.
 	receiveFrame { |count, values|
 		var tag = clock.timeOf(count), time = tag - latency - epoch, delay = tag - thisThread.seconds;
 		lastCounter = counterBase + count;

@@ -96,7 +96,7 @@ BreatherDialogue {
 	}
 
 	prRender {
-		var groups = renders.sum { |render| render.timeline.size.clip(1, BreatherRender.speechBuffers) };
+		var groups = renders.sum { |render| BreatherRender.buffersFor(render.timeline.size) };
 		var takes = names.sum { |name| var sounds = this.prSounds(name); sounds.nose.size + sounds.mouth.size };
 		var nrt = BreatherRender.nrtServer(2 * names.size, groups + takes), why;
 		var stream = BreatherNRTStream(dir, this.stemsPath, nrt.options, BreatherRender.sampleRate, "float");
@@ -130,7 +130,7 @@ BreatherDialogue {
 		};
 		// Each turn's groups come in time order and take their speech buffers in turn.
 		renders.do { |render, i|
-			var speech = BreatherSpeechBuffers(nrt, render.timeline.size.clip(1, BreatherRender.speechBuffers));
+			var speech = BreatherSpeechBuffers(nrt, BreatherRender.buffersFor(render.timeline.size));
 			render.timeline.do { |e| stream.addAll(render.groupBundles(e, render.lowLevel, rigs[turns[i][0]].ids, nrt, speech)) }
 		};
 		frames.do { |files| stream.addAll(files.finalBundles(length, length - (1 / BreatherRender.sampleRate))) };

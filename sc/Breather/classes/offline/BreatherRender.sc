@@ -24,8 +24,9 @@ forgotten only after NRT. A file missing anyway fails the render, loudly.
 */
 BreatherRender {
 	classvar <lead = 0.5, <tail = 1.5, <sampleRate = 48000, <blockSize = 64, <bufferLead = 0.25;
-	// Buffers for the groups' speech, taken in turn (BreatherSpeechBuffers): a group's is held
-	// from just before its inspiration to just after its speech, so a few are ever in use.
+	// Buffers for the groups' speech and mouth tracks, taken in turn (BreatherSpeechBuffers):
+	// a group's are held from just before its inspiration to just after its speech, so a few
+	// are ever in use.
 	classvar <speechBuffers = 64;
 	// The files of a take's work folder that `breather report` reads (python: takes.py).
 	classvar <textFile = "text.txt", <timelineFile = "timeline.tsv", <infoFile = "info.tsv";
@@ -294,6 +295,10 @@ BreatherRender {
 		^nrt
 	}
 
+	// The ring's size for `groups` groups: two buffers a group (its speech, its mouth track),
+	// at most speechBuffers.
+	*buffersFor { |groups| ^(2 * groups).clip(2, speechBuffers) }
+
 	// A file of a group the sidecar no longer has: nil, or a message naming it.
 	missingFile { ^timeline.collect { |e| this.prMissingFile(e) }.detect(_.notNil) }
 
@@ -322,25 +327,32 @@ BreatherRender {
 		^short !? { "the NRT render could not write % whole (is the disk full?)".format(short.key) }
 	}
 
-	// The bundles of timeline entry `e`, played through `ids` (a rig's): its speech read into a
-	// buffer of `speech` (a BreatherSpeechBuffers) shortly before its inspiration and freed
-	// once its player has played the file to its end, so that scsynth holds a few groups'
-	// sounds at a time however long the take; its inspiration, expiration and end.
+	// The bundles of timeline entry `e`, played through `ids` (a rig's): its speech (and its
+	// mouth track) read into buffers of `speech` (a BreatherSpeechBuffers) shortly before its
+	// inspiration and freed once its players have played the files to their end, so that
+	// scsynth holds a few groups' sounds at a time however long the take; its inspiration,
+	// expiration and end.
 	groupBundles { |e, low, ids, nrt, speech|
-		var plan = e[\plan].copy, g = e[\group], bundles = [], read, free;
+		var plan = e[\plan].copy, g = e[\group], bundles = [], read, free, track = g[\mouth] ? "";
 		if(plan[\measured]) {
 			read = (e[\inspiration] - bufferLead).max(0);
 			free = e[\expiration] + (g[\duration] - g[\speechStart]).max(0) + bufferLead;
 			e[\buf] = speech.take(read, free);
 			bundles = [[read, e[\buf].allocReadMsg(g[\path])], [free, [\b_free, e[\buf].bufnum]]];
 			plan[\speechFrame] = (g[\speechStart] * this.prFileRate(g[\path])).round.asInteger;
+			if(track.notEmpty) {
+				e[\track] = speech.take(read, free);
+				bundles = bundles ++ [[read, e[\track].allocReadMsg(track)], [free, [\b_free, e[\track].bufnum]]];
+				plan[\trackFrame] = (g[\speechStart] * this.prFileRate(track)).round.asInteger;
+			};
 		};
 		plan[\lengthInspiration] = e[\expiration] - e[\inspiration];
 		plan[\lengthSpeech] = e[\end] - e[\expiration];
 		^bundles ++ [
 			[e[\inspiration]] ++ BreathPlanner.inspirationMessages(plan, low, ids.copy.put(\breathNode, nrt.nextNodeID)),
 			[e[\expiration]] ++ BreathPlanner.expirationMessages(plan,
-				ids.copy.put(\speechNode, if(plan[\measured]) { nrt.nextNodeID }).put(\speechBuf, e[\buf] !? _.bufnum)),
+				ids.copy.put(\speechNode, if(plan[\measured]) { nrt.nextNodeID }).put(\speechBuf, e[\buf] !? _.bufnum)
+					.put(\trackNode, e[\track] !? { nrt.nextNodeID }).put(\trackBuf, e[\track] !? _.bufnum)),
 			[e[\end]] ++ BreathPlanner.idleMessages(ids)]
 	}
 

@@ -7,8 +7,8 @@ plan: one planner, two players. A plan is an Event of durations and levels; `ste
 it in time (inspiration, expiration, end); the messages are what the server gets at each of
 those moments and at each turn of quiet (tidal) breathing. Node, bus and buffer numbers come
 in an Event `ids`: (players, control, breathNode, speechNode, speechBuf, noseBuf, mouthBuf,
-out, speechBus, and optionally breathOut, speechOut and pan); `players` is the group the
-breath sounds and speech play in.
+out, speechBus, mouthBus, and optionally trackNode and trackBuf (the speech's mouth track),
+breathOut, speechOut and pan); `players` is the group the breath sounds and speech play in.
 
 Lung volume is the share of vital capacity breathed in above the end of the last breath.
 The paper leaves its dependence on the coming speech open; `volumeLung` takes it from
@@ -237,6 +237,11 @@ BreathPlanner {
 			messages = messages.add([\s_new, \breatherSpeech, ids[\speechNode], 0, ids[\players],
 				\out, ids[\speechOut] ? ids[\out], \pan, ids[\pan] ? 0, \speechBus, ids[\speechBus], \buf, ids[\speechBuf],
 				\startPos, plan[\speechFrame] ? 0, \amp, plan[\speechAmp]]);
+			// The mouth track from the same moment: the same bundle, the same control block.
+			if(ids[\trackNode].notNil) {
+				messages = messages.add([\s_new, \breatherMouthTrack, ids[\trackNode], 0, ids[\players],
+					\mouthBus, ids[\mouthBus], \buf, ids[\trackBuf], \startPos, plan[\trackFrame] ? 0]);
+			};
 		};
 		^messages
 	}
