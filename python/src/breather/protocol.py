@@ -376,10 +376,15 @@ MIRROR_PREFIX = "/breather"
 # finer than that would interpolate between frames and add nothing.
 DEFAULT_FRAME_RATE = 60
 MAX_FRAME_RATE = 1000
-MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state")
+MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state",
+                                  "jaw", "viseme", "visemeNext", "visemeBlend")
+# The Oculus/Meta visemes, by index: a frame's viseme and visemeNext are indices into this.
+VISEMES: tuple[str, ...] = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh",
+                            "ou")
 # The columns of a take's NAME-frames.csv (``takefiles`` writes it, ``keys`` reads it): a frame's
 # time and state, its six control values, and its counter.
-FRAME_COLUMNS: tuple[str, ...] = ("time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame")
+FRAME_COLUMNS: tuple[str, ...] = ("time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame",
+                                  "jaw", "viseme", "visemeNext", "visemeBlend")
 # /breather/<name>/frame: the counter, the frame's time (seconds since the character started,
 # on the events' clock: its bundle's time tag less the character's latency), then the seven
 # values; the state travels as its code (State).
