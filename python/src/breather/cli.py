@@ -238,11 +238,22 @@ def build_parser() -> argparse.ArgumentParser:
     keys.add_argument("--fps", type=argtypes.fps, default=24.0, metavar="F",
                       help=f"frames per second of the keys: 24, 25, 30, 50, 60 or any up to {MAX_FRAME_RATE} "
                            "(default 24)")
-    keys.add_argument("--format", choices=list(keyframes.FORMATS), default="json", help="json (default) or csv")
+    keys.add_argument("--format", choices=list(keyframes.FORMATS), default=None, help="json (default) or csv")
     keys.add_argument("--clock", choices=list(keyframes.CLOCKS), default="tag",
                       help="a recording's timeline: tag (time tags, arrival when none; default) or mirror "
                            "(the time each frame carries)")
-    keys.add_argument("--out", default="-", metavar="FILE", help="where to write (default stdout)")
+    keys.add_argument("--out", default="-", metavar="FILE",
+                      help="where to write (default stdout); with --mouth rhubarb the files' PREFIX")
+    keys.add_argument("--mouth", choices=["rhubarb"], default=None,
+                      help="rhubarb: write Rhubarb Lip Sync's mouth shapes (A-H, X) of the take's visemes instead "
+                           "of keys, as Rhubarb does: PREFIX.tsv, PREFIX.json and PREFIX.dat (Moho switch data at "
+                           "--fps, 24..100), PREFIX-NAME.* for each of several characters; needs --out PREFIX")
+    keys.add_argument("--mouth-table", default=None, metavar="FILE",
+                      help="with --mouth rhubarb: a JSON object of viseme names and Rhubarb shapes over the "
+                           'default table (breather.clients.rhubarb.VISEME_SHAPES), e.g. {"nn": "H"}')
+    keys.add_argument("--sound", default=None, metavar="FILE",
+                      help="with --mouth rhubarb: the soundFile of the JSON's metadata (default NAME.wav beside "
+                           "NAME-frames.csv, when it is there)")
     return parser
 
 
@@ -588,12 +599,17 @@ def _run_oscquery(args: argparse.Namespace) -> str:
 
 
 def _run_keys(args: argparse.Namespace) -> str:
+    if args.mouth == "rhubarb":
+        return _run_rhubarb(args)
+    for option, value in (("--mouth-table", args.mouth_table), ("--sound", args.sound)):
+        if value is not None:
+            raise UsageError(f"{option} goes with --mouth rhubarb")
     try:
         tracks = keyframes.read_take(Path(args.take), args.clock)
         document = keyframes.keyframes(tracks, args.fps, args.clock, source=Path(args.take).name)
     except keyframes.KeysError as error:
         raise UsageError(str(error)) from None
-    text = keyframes.to_json(document) if args.format == "json" else keyframes.to_csv(document)
+    text = keyframes.to_csv(document) if args.format == "csv" else keyframes.to_json(document)
     if args.out == "-":
         return text
     try:
@@ -602,6 +618,34 @@ def _run_keys(args: argparse.Namespace) -> str:
         raise UsageError(f"cannot write {args.out}: {error.strerror or error}") from None
     counts = ", ".join(f"{name} {len(c['keys'])}" for name, c in document["characters"].items())
     return f"{args.out}: keys at {args.fps:g} fps: {counts}\n"
+
+
+def _run_rhubarb(args: argparse.Namespace) -> str:
+    """`breather keys --mouth rhubarb`: the take's Rhubarb files, all written or none."""
+    from breather.clients import rhubarb
+
+    if args.format is not None:
+        raise UsageError("--mouth rhubarb writes Rhubarb's own formats (tsv, json, dat): leave out --format")
+    if args.out == "-":
+        raise UsageError("--mouth rhubarb writes three files (PREFIX.tsv, .json, .dat): give --out PREFIX")
+    take = Path(args.take)
+    try:
+        table = rhubarb.read_mouth_table(Path(args.mouth_table)) if args.mouth_table else None
+        rhubarb.check_fps(args.fps)
+        tracks = keyframes.read_take(take, args.clock)
+    except keyframes.KeysError as error:
+        raise UsageError(str(error)) from None
+    sound = args.sound if args.sound is not None else rhubarb.sound_beside(take)
+    try:
+        texts, left_out = rhubarb.export(tracks, args.out, args.fps, table, sound_file=sound)
+    except keyframes.KeysError as error:
+        raise UsageError(f"{take}: {error}") from None
+    try:
+        rhubarb.write_all(texts)
+    except OSError as error:
+        raise UsageError(f"cannot write {args.out}: {error.strerror or error}") from None
+    without = f" ({', '.join(left_out)}: no visemes, left out)" if left_out else ""
+    return "".join(f"{path}\n" for path in texts) + f"Rhubarb mouth shapes at {args.fps:g} fps{without}\n"
 
 
 def _files_and_stats(files: list[Path]) -> str:
