@@ -89,3 +89,37 @@ def test_outside_blender_it_says_what_it_would_key(document, tmp_path):
     result = subprocess.run([sys.executable, str(EXAMPLE), str(path)], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert "24 keys from frame 1 at 24 fps, 1 markers" in result.stdout
+
+
+@pytest.fixture
+def mouth_document(tmp_path):
+    from test_keys_mouth import mouth_line
+
+    # aa blending into E over the first half second, then E held.
+    lines = [HEADER] + [mouth_line("ada", n, 100 + n / 60, 0.01 * n, 10, 11, min(1.0, n / 30), mouth=0.1)
+                        for n in range(0, 31)]
+    lines += [mouth_line("ada", n, 100 + n / 60, 0.3, 11, 11, 0.0, mouth=0.1) for n in range(31, 61)]
+    path = tmp_path / "take.jsonl"
+    path.write_text("\n".join(lines) + "\n")
+    return keys.keyframes(keys.read_take(path), fps=24)
+
+
+def test_the_mouth_keys_the_jaw_and_a_shape_key_per_viseme(example, mouth_document):
+    plan = example.plan(mouth_document)
+    ada = mouth_document["characters"]["ada"]["keys"]
+    assert {"JawOpen", "viseme_aa", "viseme_E"} <= set(plan.shape_keys)
+    assert not any(name.startswith("viseme_") for name in set(plan.shape_keys) - {"viseme_aa", "viseme_E"})
+    for (_, aa), (_, e), (_, jaw), key in zip(plan.shape_keys["viseme_aa"], plan.shape_keys["viseme_E"],
+                                             plan.shape_keys["JawOpen"], ada, strict=True):
+        assert aa + e == pytest.approx(1.0) and jaw == pytest.approx(key["jaw"])
+        assert e == pytest.approx(key["visemeBlend"] if key["viseme"] == 10 else 1.0)
+    arkit = example.plan(mouth_document, names="arkit")
+    assert [v for _, v in arkit.shape_keys["jawOpen"]] == pytest.approx([max(k["mouth"], k["jaw"]) for k in ada])
+
+
+def test_viseme_names_rename_the_shape_keys(example, mouth_document):
+    plan = example.plan(mouth_document, viseme_names={"aa": "vrc.v_aa"})
+    assert "vrc.v_aa" in plan.shape_keys and "viseme_aa" not in plan.shape_keys and "viseme_E" in plan.shape_keys
+    with pytest.raises(ValueError, match="no viseme 'AA'"):
+        example.plan(mouth_document, viseme_names={"AA": "x"})
+    assert set(example.VISEME_SHAPE_KEYS) == set(mouth_document["visemes"])
