@@ -232,7 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Resample a take onto a grid of --fps frames a second, linearly, per character: from a "
                     "recording of `breather record` (take.jsonl, timed by its time tags) or from the NAME-frames.csv "
                     "of `breather render` or `breather demo`. The state is held, not interpolated; breath groups "
-                    "come along as markers (JSON). examples/blender_import_breath.py keys a Blender rig from the JSON.")
+                    "come along as markers (JSON). A take with the mouth adds jaw and visemeBlend (interpolated) and "
+                    "viseme and visemeNext (Oculus viseme indices, held); --mouth rhubarb writes Rhubarb Lip Sync's "
+                    "files of them instead. examples/blender_import_breath.py keys a Blender rig from the JSON.")
     keys.set_defaults(run=_run_keys)
     keys.add_argument("take", metavar="TAKE", help="take.jsonl (breather record) or NAME-frames.csv")
     keys.add_argument("--fps", type=argtypes.fps, default=24.0, metavar="F",
