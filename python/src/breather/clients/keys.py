@@ -45,7 +45,7 @@ import csv
 import io
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -126,7 +126,7 @@ def _viseme(value: Any, what: str) -> int:
     return index
 
 
-def _mouth(cells: dict[str, Any], number: Any = _number) -> Mouth | None:
+def _mouth(cells: dict[str, Any], number: Callable[[Any, str], float] = _number) -> Mouth | None:
     """The mouth of a frame (a record, or a CSV row's cells with `number` parsing them), or None when
     it carries none of MOUTH_VALUES; ValueError when it carries some only, or a bad one."""
     present = [name for name in MOUTH_VALUES if name in cells]

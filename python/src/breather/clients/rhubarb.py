@@ -322,4 +322,6 @@ def parse_dat(text: str) -> tuple[list[tuple[int, str]], int]:
     if not lines or lines[0] != DAT_HEADER:
         raise ValueError(f"not Moho switch data (no {DAT_HEADER} header)")
     switches = [(int(frame), shape) for frame, shape in (line.split(" ") for line in lines[1:] if line)]
+    if not switches:
+        raise ValueError("Moho switch data without its end")
     return switches[:-1], switches[-1][0]
