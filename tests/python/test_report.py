@@ -50,7 +50,7 @@ def write_render_work(work, info="frameRate\t30\nsampleRate\t48000\n", seconds=1
     chunk = len(values) // 2 - 1
     (work / "frames").mkdir()
     for k in range(3):
-        part = np.zeros((chunk, 7), dtype=np.float32)
+        part = np.zeros((chunk, len(protocol.MIRROR_VALUES)), dtype=np.float32)
         piece = values[k * chunk:(k + 1) * chunk]
         part[:len(piece)] = piece
         soundfile.write(str(work / "frames" / f"{k:04d}.wav"), part.reshape(-1), 48000, subtype="FLOAT")

@@ -94,9 +94,9 @@ async def flood_viewer(events_only: bool = False) -> tuple[Viewer, list[int], li
     try:
         await until(lambda: len(viewer.clients) == 1)
         event = group("ada", "the words said")
-        one = viewer_frame("ada", 1, 0.5)
+        one = event if events_only else viewer_frame("ada", 1, 0.5)
         for counter in range(1, FLOOD_BYTES // len(one)):
-            viewer.take(event if events_only else one, sender)
+            viewer.take(one, sender)
             if counter % 500 == 0:
                 await asyncio.sleep(0)  # the loop writes what the socket takes
         after_flood = backlogs(viewer.clients)

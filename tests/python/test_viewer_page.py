@@ -19,7 +19,7 @@ from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 from websockets.typing import Origin
 
-from breather.protocol import State, mirror_address
+from breather.protocol import MIRROR_FRAME, State, mirror_address
 
 FRAME_OF = "name => window.breather.frames[name] || null"
 
@@ -133,7 +133,7 @@ def test_bad_input_is_ignored_and_never_run(page, viewer):
     assert page.evaluate("window.pwned") is False
     log = viewer.stderr()
     # One line for the first problem of each kind (then at most one every 5 s).
-    for expected in ("not OSC", "no such address", "a character's name must be", "takes 9 arguments"):
+    for expected in ("not OSC", "no such address", "a character's name must be", f"takes {len(MIRROR_FRAME)} arguments"):
         assert expected in log, log
     assert page.evaluate("window.breather.stats.bad.received") == 1, "the frame with a NaN did not get through"
     assert viewer.proc.poll() is None
