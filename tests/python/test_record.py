@@ -46,7 +46,8 @@ def test_every_frame_and_event_with_its_tag_and_arrival(tmp_path):
     assert spoken["spoken"] == "Hello there." and spoken["duration"] == pytest.approx(1.2)
     assert status["status"] == "ready"
     assert "2 frames, 3 events" in stdout and "3 datagrams or messages ignored" in stdout
-    assert "not OSC" in stderr and "no such address" in stderr and f"takes {len(MIRROR_FRAME)} arguments, not 1" in stderr
+    assert "not OSC" in stderr and "no such address" in stderr
+    assert f"takes {len(MIRROR_FRAME)} arguments, not 1" in stderr
 
 
 def test_sigterm_ends_it_cleanly_with_every_line_written(tmp_path):

@@ -14,12 +14,24 @@ from urllib.parse import urlsplit
 
 import pytest
 from commands import breather
-from viewing import Tool, bundle, chromium, frame, group, message, state, viewer_constant, viewer_page, wait_until
+from viewing import (
+    Tool,
+    bundle,
+    chromium,
+    frame,
+    group,
+    message,
+    state,
+    viewer_constant,
+    viewer_lips,
+    viewer_page,
+    wait_until,
+)
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 from websockets.typing import Origin
 
-from breather.protocol import MIRROR_FRAME, State, mirror_address
+from breather.protocol import MIRROR_FRAME, VISEMES, State, mirror_address
 
 FRAME_OF = "name => window.breather.frames[name] || null"
 
@@ -79,13 +91,20 @@ def test_a_plain_frame_is_drawn_at_once_and_a_tagged_one_at_its_tag(page, viewer
     assert stats["received"] == stats["shown"] == 2 and stats["held"] == 1
 
 
+def test_the_lips_know_every_viseme_in_its_order():
+    assert [name for name, _ in viewer_lips()] == list(VISEMES)
+
+
 @pytest.mark.browser
 def test_the_drawing_follows_the_frame(page, viewer):
     top = viewer_constant("LUNG_TOP")
-    for counter, lung, neck, mouth, nostril, st in [(1, 0.0, 0.0, 0.0, 0.0, State.IDLE),
-                                                    (2, 0.3, 4.5, 0.1, 0.8, State.INSPIRATION),
-                                                    (3, 0.12, 1.8, 0.6, 0.0, State.EXPIRATION)]:
-        viewer.send(frame("draw", counter, lung, st, neck=neck, mouth=mouth, nostril=nostril))
+    lips = dict(viewer_lips())
+    for counter, lung, neck, mouth, nostril, st, jaw, shape in [(1, 0.0, 0.0, 0.0, 0.0, State.IDLE, 0.0, "sil"),
+                                                                (2, 0.3, 4.5, 0.1, 0.8, State.INSPIRATION, 0.1, "sil"),
+                                                                (3, 0.12, 1.8, 0.6, 0.0, State.EXPIRATION, 0.0, "PP"),
+                                                                (4, 0.1, 1.5, 0.5, 0.0, State.EXPIRATION, 0.3, "ou")]:
+        viewer.send(frame("draw", counter, lung, st, neck=neck, mouth=mouth, nostril=nostril, jaw=jaw,
+                          viseme=VISEMES.index(shape)))
         assert wait_until(lambda c=counter: counter_is(page, "draw", c), 3)
         f = shown(page, "draw")
         assert f["lung"] == pytest.approx(lung, abs=1e-6) and f["state"] == st.label
@@ -94,7 +113,9 @@ def test_the_drawing_follows_the_frame(page, viewer):
         assert float(svg_attr(page, "draw", "lung-level", "height")) == pytest.approx(250 * lung / top, abs=0.01)
         angle, *pivot = svg_attr(page, "draw", "head", "transform").removeprefix("rotate(").rstrip(")").split()
         assert float(angle) == pytest.approx(-neck, abs=0.01) and pivot == ["150", "122"], "pitched up: anticlockwise"
-        assert float(svg_attr(page, "draw", "mouth", "ry")) == pytest.approx(0.8 + 10 * mouth, abs=0.01)
+        assert float(svg_attr(page, "draw", "mouth", "ry")) == pytest.approx(0.8 + 10 * jaw, abs=0.01), "as the jaw"
+        assert float(svg_attr(page, "draw", "mouth", "rx")) == pytest.approx(lips[shape], abs=0.01), "as the viseme"
+        assert f["viseme"] == shape and f["jaw"] == pytest.approx(jaw, abs=1e-6)
         assert float(svg_attr(page, "draw", "nostril", "rx")) == pytest.approx(1.5 + 4 * nostril, abs=0.01)
         assert svg_attr(page, "draw", "figure", "data-state") == st.label
         assert page.text_content('section.character[data-name="draw"] .state') == st.label
@@ -133,7 +154,8 @@ def test_bad_input_is_ignored_and_never_run(page, viewer):
     assert page.evaluate("window.pwned") is False
     log = viewer.stderr()
     # One line for the first problem of each kind (then at most one every 5 s).
-    for expected in ("not OSC", "no such address", "a character's name must be", f"takes {len(MIRROR_FRAME)} arguments"):
+    arguments = f"takes {len(MIRROR_FRAME)} arguments"
+    for expected in ("not OSC", "no such address", "a character's name must be", arguments):
         assert expected in log, log
     assert page.evaluate("window.breather.stats.bad.received") == 1, "the frame with a NaN did not get through"
     assert viewer.proc.poll() is None

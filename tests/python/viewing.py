@@ -8,6 +8,7 @@ a failure, not a skip.
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import socket
@@ -34,6 +35,14 @@ def viewer_constant(name: str) -> float:
     found = re.search(rf"^\s*const {name} = ([-+0-9.e]+);", script, flags=re.MULTILINE)
     assert found, f"viewer.js defines no number {name}"
     return float(found.group(1))
+
+
+def viewer_lips() -> list[tuple[str, float]]:
+    """The viewer's lips table (``const LIPS = [["sil", 10], ...];`` in viewer.js): viseme, width."""
+    script = viewer.load_assets()["viewer.js"].decode("utf-8")
+    found = re.search(r"^\s*const LIPS = (\[.*?\]);", script, flags=re.MULTILINE | re.DOTALL)
+    assert found, "viewer.js defines no LIPS"
+    return [(name, float(width)) for name, width in json.loads(found.group(1))]
 
 
 def message(address: str, *args: Any) -> bytes:

@@ -3,7 +3,8 @@
 //
 // window.breather, for tests and users:
 //   frames[name]    the frame drawn last: counter, time, lung, thorax, abdomen, neck, nostril,
-//                   mouth, state (a label), tag (Unix s or null), due and shown (page ms),
+//                   mouth, jaw, viseme and visemeNext (names), visemeBlend, state (a label),
+//                   tag (Unix s or null), due and shown (page ms),
 //                   offset (the clock's offset when it came, that its tag was mapped with)
 //   states[name]    the last state event shown: state, time, tag
 //   subtitles[name] the text of the breath group being spoken ("" when none)
@@ -26,6 +27,11 @@
   // held to it by tests/python/test_protocol_sc.py). Not BreatherMapping.fullBreath (0.2),
   // the speech breath that moves thorax, abdomen and neck to their largest.
   const LUNG_TOP = 0.4;
+  // The lips' half width for each viseme, in the order of their codes (breather.protocol.VISEMES,
+  // held to it by tests/python/test_viewer_page.py): closed and wide for PP, spread for ih,
+  // rounded for oh and ou. The height is the jaw's.
+  const LIPS = [["sil", 10], ["PP", 10], ["FF", 9.5], ["TH", 10], ["DD", 10], ["kk", 10], ["CH", 7.5], ["SS", 11],
+                ["nn", 10], ["RR", 8], ["aa", 10], ["E", 11], ["ih", 12], ["oh", 7], ["ou", 5]];
 
   const dict = () => Object.create(null);  // no prototype: a name such as "__proto__" is just a key
   const breather = window.breather = {
@@ -203,7 +209,13 @@
     p.head.setAttribute("transform", `rotate(${(-clamp(f.neck, -45, 45)).toFixed(2)} 150 122)`);
     p.nostril.setAttribute("rx", (1.5 + 4 * clamp(f.nostril, 0, 1)).toFixed(2));
     p.nostril.setAttribute("ry", (1.2 + 2 * clamp(f.nostril, 0, 1)).toFixed(2));
-    p.mouth.setAttribute("ry", (0.8 + 10 * clamp(f.mouth, 0, 1)).toFixed(2));
+    // The jaw and the visemes where the frame has them; the mouth (the loudness) where not.
+    const shaped = finite(f.jaw) && finite(f.viseme);
+    const shape = (code) => LIPS[clamp(Math.round(code), 0, LIPS.length - 1)];
+    const blend = shaped && finite(f.visemeBlend) ? clamp(f.visemeBlend, 0, 1) : 0;
+    const now = shaped ? shape(f.viseme) : LIPS[0], next = shaped && finite(f.visemeNext) ? shape(f.visemeNext) : now;
+    p.mouth.setAttribute("rx", ((1 - blend) * now[1] + blend * next[1]).toFixed(2));
+    p.mouth.setAttribute("ry", (0.8 + 10 * clamp(shaped ? f.jaw : f.mouth, 0, 1)).toFixed(2));
     const level = 250 * clamp(f.lung / LUNG_TOP, 0, 1);
     p.level.setAttribute("height", level.toFixed(2));
     p.level.setAttribute("y", (320 - level).toFixed(2));
@@ -217,10 +229,13 @@
       `${(340 - (f.time - t) / TRACE_SECONDS * 280).toFixed(1)},${(376 - 28 * clamp(l / LUNG_TOP, 0, 1)).toFixed(1)}`).join(" "));
     p.readout.textContent =
       `#${f.counter}  t ${f.time.toFixed(2)} s  lung ${f.lung.toFixed(3)}  neck ${f.neck.toFixed(1)}°\n` +
-      `thorax ${f.thorax.toFixed(2)}  abdomen ${f.abdomen.toFixed(2)}  nostril ${f.nostril.toFixed(2)}  mouth ${f.mouth.toFixed(2)}`;
+      `thorax ${f.thorax.toFixed(2)}  abdomen ${f.abdomen.toFixed(2)}  nostril ${f.nostril.toFixed(2)}  mouth ${f.mouth.toFixed(2)}` +
+      (shaped ? `\njaw ${f.jaw.toFixed(2)}  ${now[0]}${blend > 0 ? ` > ${next[0]} ${blend.toFixed(2)}` : ""}` : "");
     breather.frames[c.name] = {
       counter: f.counter, time: f.time, lung: f.lung, thorax: f.thorax, abdomen: f.abdomen, neck: f.neck,
-      nostril: f.nostril, mouth: f.mouth, state, tag: finite(f.tag) ? f.tag : null, due: f.due, shown: f.shown,
+      nostril: f.nostril, mouth: f.mouth, jaw: shaped ? f.jaw : null, viseme: shaped ? now[0] : null,
+      visemeNext: shaped ? next[0] : null, visemeBlend: shaped ? blend : null,
+      state, tag: finite(f.tag) ? f.tag : null, due: f.due, shown: f.shown,
       offset: f.offset,
     };
   }
