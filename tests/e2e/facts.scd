@@ -11,7 +11,8 @@ var more = BreatherJSON.write((
 	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
 	sentenceBreaks: BreathPlanner.sentenceBreaks,
 	answerGap: BreatherConversation.answerGap, breathBelowSpeech: BreathPlanner.breathBelowSpeech,
-	neuralVoice: BreatherProtocol.neuralVoice,
+	neuralVoice: BreatherProtocol.neuralVoice, visemes: BreatherProtocol.visemes,
+	mouthTrackChannels: BreatherRig.mouthTrackChannels,
 	// The default voice's rule, asked of both sides (test_protocol_sc: VOICE_CASES).
 	voicesFor: [["", ""], ["", "en"], ["", "EN_us"], ["", "en-gb"], ["", "de"], ["de", "en"], ["piper:x", "fr"]]
 		.collect { |pair| BreatherProtocol.voiceFor(*pair) }

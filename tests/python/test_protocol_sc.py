@@ -56,9 +56,15 @@ def test_the_help_gives_every_preset_and_no_other(facts: dict) -> None:
     assert facts["presets"] == sorted(help_presets(PARAMS_HELP.read_text()))
 
 
-def test_frames_carry_the_states_last(facts: dict) -> None:
-    assert facts["valueNames"][-1] == "state"
-    assert len(facts["valueNames"]) == 7
+def test_frames_carry_the_first_seven_as_before_then_the_mouth(facts: dict) -> None:
+    assert facts["valueNames"][:7] == ["lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state"]
+    assert facts["valueNames"][7:] == ["jaw", "viseme", "visemeNext", "visemeBlend"]
+
+
+def test_the_mouth_track_has_the_channels_the_sidecar_writes(facts: dict) -> None:
+    from breather.sidecar import mouth
+
+    assert facts["mouthTrackChannels"] == len(mouth.CHANNELS)
 
 
 def test_the_mirror_values_are_one(facts: dict) -> None:
@@ -108,6 +114,10 @@ def test_the_planner_pauses_where_the_parser_ends_a_sentence(facts: dict) -> Non
 
 def test_the_neural_voice_is_named_alike(facts: dict) -> None:
     assert facts["neuralVoice"] == protocol.NEURAL_VOICE
+
+
+def test_the_visemes_are_one_list(facts: dict) -> None:
+    assert facts["visemes"] == list(protocol.VISEMES)
 
 
 # The (voice, lang) pairs facts.scd asks BreatherProtocol.voiceFor about, in its order.
