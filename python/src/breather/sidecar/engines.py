@@ -20,7 +20,7 @@ import logging
 from typing import Any
 
 from breather.sidecar import piper_voices
-from breather.sidecar.tts import Pyttsx3Engine, TTSRequestError, Voice, resolve_voice
+from breather.sidecar.tts import Phones, Pyttsx3Engine, TTSRequestError, Voice, resolve_voice
 
 log = logging.getLogger("breather.engines")
 
@@ -72,11 +72,12 @@ class VoiceEngines:
             return str(self._piper().resolve_voice(requested))
         return resolve_voice(requested, self._espeak_voices)
 
-    def render(self, text: str, path: str, rate: float, volume: float, voice: str, seed: int = 0) -> None:
+    def render(self, text: str, path: str, rate: float, volume: float, voice: str, seed: int = 0) -> Phones | None:
+        """The engine's phones (tts: the engine interface)."""
         if piper_voices.is_piper_voice(voice):
-            self._piper().render(text, path, rate, volume, voice, seed)
-        else:
-            self.espeak.render(text, path, rate, volume, voice)  # its sound takes no seed
+            phones: Phones | None = self._piper().render(text, path, rate, volume, voice, seed)
+            return phones
+        return self.espeak.render(text, path, rate, volume, voice)  # its sound takes no seed
 
 
 class LazyVoiceEngines(VoiceEngines):

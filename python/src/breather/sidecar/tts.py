@@ -9,7 +9,12 @@ stuck render never blocks the other requests.
 An engine is any class with ``voices() -> list[Voice]`` and
 ``render(text, path, rate, volume, voice[, seed])``; one whose ``render`` takes ``seed`` gets
 the character's variation seed (an engine whose sound has noise draws it from the seed), and
-one with ``resolve_voice(requested) -> str`` resolves (and may load) its voices itself. The
+one with ``resolve_voice(requested) -> str`` resolves (and may load) its voices itself.
+``render`` returns the utterance's phones, ``[(start, end, phoneme), ...]`` in seconds from the
+start of the file it wrote, the phoneme in IPA ("" or punctuation for a pause), in order and
+never overlapping (``Phones``), or None when it cannot say them: the worker sends them back with
+its "ok" and ``TTSPool.render`` returns them; with None the group has no mouth track
+(``speech.Rendered.mouth`` is ""). The
 engine workers run by default is ``engines.VoiceEngines``: espeak-ng (``Pyttsx3Engine``) and
 Piper (``piper_engine``), chosen by the voice id. ``--tts-engine module:Class`` picks another
 (tests use it to make an engine hang).
@@ -63,6 +68,10 @@ MAX_PIPER_ID = 1000  # piper_voices.MAX_ID_LENGTH: a path to a voice file may be
 DEFAULT_TIMEOUT = 5.0
 RESTART_BACKOFF = 5.0  # seconds between tries to start an engine that failed to start
 _CONTEXT = multiprocessing.get_context("spawn")
+
+# What an engine's render gives back: (start s, end s, IPA phoneme), from the start of its file.
+Phone = tuple[float, float, str]
+Phones = list[Phone]
 
 
 class TTSError(Exception):
@@ -154,12 +163,19 @@ class _EspeakVoice(ctypes.Structure):
                 ("xx1", ctypes.c_ubyte), ("score", ctypes.c_int), ("spare", ctypes.c_void_p)]
 
 
+class _EspeakEventId(ctypes.Union):
+    """The ``id`` union of espeak_EVENT: a phoneme event's name is ``string`` (up to 8 bytes of UTF-8)."""
+
+    _fields_ = [("number", ctypes.c_int), ("name", ctypes.c_char_p), ("string", ctypes.c_char * 8)]
+
+
 class _EspeakEvent(ctypes.Structure):
-    """espeak_EVENT of speak_lib.h, as far as its type (the rest is not read)."""
+    """espeak_EVENT of speak_lib.h. ``sample`` is the event's position in samples from the start of
+    the message's sound (``audio_position`` is the same in whole milliseconds)."""
 
     _fields_ = [("type", ctypes.c_int), ("unique_identifier", ctypes.c_uint), ("text_position", ctypes.c_int),
                 ("length", ctypes.c_int), ("audio_position", ctypes.c_int), ("sample", ctypes.c_int),
-                ("user_data", ctypes.c_void_p), ("id", ctypes.c_void_p)]
+                ("user_data", ctypes.c_void_p), ("id", _EspeakEventId)]
 
 
 _SynthCallback = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(ctypes.c_short), ctypes.c_int,
@@ -170,7 +186,12 @@ class _EspeakNG:
     """The few calls of espeak-ng's public C API (speak_lib.h) that a render makes, on the
     library pyttsx3 loaded (one library in the process: the same state)."""
 
-    EVENT_LIST_TERMINATED, EVENT_WORD, EVENT_MSG_TERMINATED = 0, 1, 6  # espeak_EVENT_TYPE
+    EVENT_LIST_TERMINATED, EVENT_WORD, EVENT_MSG_TERMINATED, EVENT_PHONEME = 0, 1, 6, 7  # espeak_EVENT_TYPE
+    AUDIO_OUTPUT_RETRIEVAL = 1
+    # pyttsx3's espeak driver starts espeak-ng in retrieval mode with buffers of 1000 ms and no
+    # options (pyttsx3/drivers/espeak.py); Breather starts it so, with phoneme events, in IPA.
+    BUFFER_MS = 1000
+    INITIALIZE_PHONEME_EVENTS, INITIALIZE_PHONEME_IPA = 0x0001, 0x0002
     RATE, VOLUME = 1, 2  # espeak_PARAMETER
     POS_CHARACTER = 1
     CHARS_UTF8 = 1
@@ -193,7 +214,22 @@ class _EspeakNG:
         self._set_parameter = library.espeak_SetParameter
         self._set_parameter.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_int]
         self._set_parameter.restype = ctypes.c_int
+        self._initialize = library.espeak_Initialize
+        self._initialize.argtypes = [ctypes.c_int, ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
+        self._initialize.restype = ctypes.c_int
         self._callback: Any = None  # the C function pointer must outlive every call of it
+
+    def initialize(self) -> int:
+        """Start espeak-ng as pyttsx3 would, with IPA phoneme events; its sample rate, or -1."""
+        return int(self._initialize(self.AUDIO_OUTPUT_RETRIEVAL, self.BUFFER_MS, None,
+                                    self.INITIALIZE_PHONEME_EVENTS | self.INITIALIZE_PHONEME_IPA))
+
+    def default_voice(self) -> str:
+        """The name of espeak-ng's current voice, as pyttsx3's driver reads it after its start."""
+        get = self.library.espeak_GetCurrentVoice
+        get.argtypes, get.restype = [], ctypes.POINTER(_EspeakVoice)
+        current = get()
+        return current.contents.name.decode("utf-8") if current and current.contents.name else ""
 
     def set_callback(self, callback: Callable[[Any, int, Any], int]) -> None:
         self._callback = _SynthCallback(callback)
@@ -245,26 +281,41 @@ class Pyttsx3Engine:
     it, so a group is now and then spoken at the last group's rate (measured: a run of
     seventeen groups, three of them otherwise); it also writes the file before it adds the
     last buffer, and prints a line on stdout for each file.
+
+    **Phones.** espeak-ng says when each phoneme starts (its phoneme events, to the sample) only
+    if it was started with them asked for, and it can be started only once in a process (a
+    second ``espeak_Initialize`` starts a second synthesis thread on the first one's mutexes).
+    So the first engine of a process starts espeak-ng itself, just as pyttsx3's driver would (the
+    same output mode and buffer length, plus the phoneme options) and tells the driver that it
+    has been started (``_start_espeak``). A phoneme's end is the next one's start; espeak-ng's
+    pauses come as phonemes named "". The sound is the same, byte for byte (tests/python/
+    test_mouth.py holds a render's hash). Should pyttsx3 have started espeak-ng first in this
+    process, ``render`` returns None: no phones, the same sound.
     """
 
     def __init__(self) -> None:
         import pyttsx3
 
-        self._engine = pyttsx3.init("espeak")  # held: its end would unset espeak-ng's callback
         self._espeak = _EspeakNG()
+        self._phones_known = _start_espeak(self._espeak)
+        self._engine = pyttsx3.init("espeak")  # held: its end would unset espeak-ng's callback
         self._default_voice = str(self._engine.getProperty("voice"))
         self._voices = self._espeak.voices()
         self._chunks: list[bytes] = []
+        self._marks: list[tuple[int, str]] = []  # (sample, IPA) of each phoneme event
         self._done = threading.Event()
         self._espeak.set_callback(self._collect)
 
     def _collect(self, wav: Any, count: int, events: Any) -> int:
-        """espeak-ng's callback, on its own thread: keep the samples, note the end."""
+        """espeak-ng's callback, on its own thread: keep the samples and phonemes, note the end."""
         if count > 0:
             self._chunks.append(ctypes.string_at(wav, count * SAMPLE_BYTES))
         i = 0
         while events[i].type != _EspeakNG.EVENT_LIST_TERMINATED:
-            if events[i].type == _EspeakNG.EVENT_MSG_TERMINATED:
+            event = events[i]
+            if event.type == _EspeakNG.EVENT_PHONEME:
+                self._marks.append((int(event.sample), event.id.string.decode("utf-8", "replace")))
+            elif event.type == _EspeakNG.EVENT_MSG_TERMINATED:
                 self._done.set()
             i += 1
         return 0
@@ -272,11 +323,12 @@ class Pyttsx3Engine:
     def voices(self) -> list[Voice]:
         return list(self._voices)
 
-    def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> None:
+    def render(self, text: str, path: str, rate: float, volume: float, voice: str) -> Phones | None:
         self._espeak.set_voice(voice or self._default_voice)
         self._espeak.set_parameter(_EspeakNG.RATE, int(round(rate)))
         self._espeak.set_parameter(_EspeakNG.VOLUME, int(round(volume * 100, 2)))  # as pyttsx3 sets it
         self._chunks = []
+        self._marks = []
         self._done.clear()
         if self._espeak.synth(text) != 0:
             raise TTSError("espeak-ng refused the text")
@@ -291,6 +343,43 @@ class Pyttsx3Engine:
             out.setsampwidth(SAMPLE_BYTES)
             out.setframerate(SAMPLE_RATE)
             out.writeframes(b"".join(self._chunks))
+        if not self._phones_known:
+            return None
+        return espeak_phones(self._marks, sum(len(c) for c in self._chunks) // SAMPLE_BYTES)
+
+
+_espeak_started_here = False  # whether this process's espeak-ng was started by _start_espeak
+
+
+def _start_espeak(espeak: _EspeakNG) -> bool:
+    """Start espeak-ng with phoneme events before pyttsx3 does (see ``Pyttsx3Engine``); whether
+    its phoneme events are on (False when pyttsx3 started it first, without them)."""
+    global _espeak_started_here
+    from pyttsx3.drivers import espeak as driver
+
+    if _espeak_started_here:
+        return True
+    if driver.EspeakDriver._moduleInitialized:
+        return False
+    if espeak.initialize() == -1:
+        raise RuntimeError("could not initialize espeak")  # pyttsx3's own words
+    # What pyttsx3's driver does after its own espeak_Initialize.
+    driver.EspeakDriver._defaultVoice = espeak.default_voice() or "gmw/en"
+    driver.EspeakDriver._moduleInitialized = True
+    _espeak_started_here = True
+    return True
+
+
+def espeak_phones(marks: list[tuple[int, str]], samples: int) -> Phones:
+    """Phones from espeak-ng's phoneme events (sample, IPA): each ends where the next starts,
+    the last at the end of the sound; events at one sample (none of sound) are dropped."""
+    phones: Phones = []
+    bounded = [*marks, (samples, "")]
+    for (start, name), (end, _) in zip(bounded, bounded[1:], strict=False):
+        end = min(end, samples)
+        if end > start:
+            phones.append((start / SAMPLE_RATE, end / SAMPLE_RATE, name))
+    return phones
 
 
 def engine_version() -> str:
@@ -362,12 +451,19 @@ def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) 
             continue
         try:
             if seeded:
-                engine.render(text, path, rate, volume, voice, seed=seed)
+                phones = engine.render(text, path, rate, volume, voice, seed=seed)
             else:
-                engine.render(text, path, rate, volume, voice)
-            conn.send(("ok", None))
+                phones = engine.render(text, path, rate, volume, voice)
+            conn.send(("ok", _checked_phones(phones)))
         except Exception as error:  # noqa: BLE001
             conn.send(("error", f"TTS failed: {error}"))
+
+
+def _checked_phones(phones: Any) -> Phones | None:
+    """An engine's phones as plain tuples (they cross a pipe), or None if it gave none."""
+    if phones is None:
+        return None
+    return [(float(start), float(end), str(name)) for start, end, name in phones]
 
 
 class TTSWorker:
@@ -394,7 +490,7 @@ class TTSWorker:
             raise TTSError(str(payload))
         self.voices = payload
 
-    def render(self, text: str, path: str, settings: VoiceSettings, timeout: float) -> None:
+    def render(self, text: str, path: str, settings: VoiceSettings, timeout: float) -> Phones | None:
         try:
             self._conn.send((text, path, settings.rate, settings.volume, settings.voice, settings.seed))
             if not self._conn.poll(timeout):
@@ -404,6 +500,7 @@ class TTSWorker:
             raise TTSError("the TTS engine's process died") from None
         if status != "ok":
             raise TTSRequestError(message)
+        return message  # the phones, or None
 
     def close(self) -> None:
         with contextlib.suppress(OSError):
@@ -459,7 +556,8 @@ class TTSPool:
                 return
         threading.Thread(target=self._add_worker, daemon=True).start()
 
-    def render(self, text: str, path: str, settings: VoiceSettings) -> None:
+    def render(self, text: str, path: str, settings: VoiceSettings) -> Phones | None:
+        """Render into ``path``; the phones the engine gave (None if it gave none)."""
         if self._closed:
             raise TTSError("the TTS pool is closed")
         try:
@@ -471,7 +569,7 @@ class TTSPool:
             self._replace_slot()
             raise TTSError(self.start_error or "the TTS engine is not available")
         try:
-            worker.render(text, path, settings, self.timeout)
+            phones = worker.render(text, path, settings, self.timeout)
         except TTSRequestError:
             self._idle.put(worker)  # the engine is fine; the request was not
             raise
@@ -480,6 +578,7 @@ class TTSPool:
             self._replace_slot()
             raise
         self._idle.put(worker)
+        return phones
 
     def close(self) -> None:
         self._closed = True
