@@ -19,6 +19,15 @@ the same distribution as the graph's own, at the voice's default noise scales, s
 keeps its expressiveness. Which input is per phoneme id and which per frame, and how many
 values each takes, is found at load by a probe run (``_probe``), which also warms the session.
 
+**Phones.** The graph computes each phoneme id's length in frames (``ceil(exp(logw) * length
+scale)``, a ``Ceil`` node whose output the alignment path's ``CumSum`` and the length's
+``ReduceSum`` read) but does not output it. At load that tensor is made an output too
+(``add_durations_output``: the ``Ceil`` node found by its op type and what reads it, not by its
+name), so each run gives the frames of every id, which sum to the sentence's frames exactly;
+``piper_phones`` turns them into phones, each sentence offset by the sound before it. A graph
+with no such node (a voice that is not VITS-like) is not refused: it speaks, and its renders
+have no phones (so no mouth track), with a warning at load.
+
 **Two threads.** onnxruntime takes every core by default; a session runs on ``THREADS``
 threads, niced with its worker (``tts.WORKER_NICENESS``), so that the audio server is served
 first whatever the workers do.
@@ -46,13 +55,17 @@ from piper.config import PiperConfig
 from breather.protocol import DEFAULT_RATE
 from breather.sidecar import piper_voices
 from breather.sidecar.measure import THRESHOLD_DB
-from breather.sidecar.tts import SAMPLE_BYTES, TTSError, TTSRequestError, Voice
+from breather.sidecar.piper_phones import sentence_phones
+from breather.sidecar.tts import SAMPLE_BYTES, Phones, TTSError, TTSRequestError, Voice
 
 log = logging.getLogger("breather.piper")
 
 REQUIRED_INPUTS = ("input", "input_lengths", "scales")
 NOISE_INPUT = "breather_noise_{}"
 NOISE_COUNT = "breather_noise_{}_count"
+DURATIONS_OUTPUT = "breather_durations"  # the frames of each phoneme id (add_durations_output)
+# What reads the durations tensor in a VITS graph: the alignment path and the total length.
+DURATION_READERS = ("CumSum", "ReduceSum")
 # The noise given covers this much speech in one sentence, at any rate: the flow's values for
 # 60 s of frames, and the durations' for MAX_PHONEME_IDS phoneme ids (60 s at 450 words a
 # minute is some 6,000 of them; a group is a few seconds).
@@ -103,6 +116,26 @@ def rewrite_noise(model: onnx.ModelProto) -> int:
                                      float(attributes.get("scale", 1.0)), graph))
         count += 1
     return count
+
+
+def add_durations_output(model: onnx.ModelProto) -> bool:
+    """Output the frames of each phoneme id as ``DURATIONS_OUTPUT`` (see the module's words);
+    False when the graph has no ``Ceil`` node read by a ``CumSum`` or ``ReduceSum`` (then one lone
+    ``Ceil`` is taken), or more than one."""
+    graph = model.graph
+    ceils = [n for n in graph.node if n.op_type == "Ceil"]
+    readers: dict[str, set[str]] = {}
+    for node in graph.node:
+        for name in node.input:
+            readers.setdefault(name, set()).add(node.op_type)
+    found = [n for n in ceils if readers.get(n.output[0], set()) & set(DURATION_READERS)]
+    if not found and len(ceils) == 1:
+        found = ceils
+    if len(found) != 1:
+        return False
+    graph.node.append(helper.make_node("Identity", [found[0].output[0]], [DURATIONS_OUTPUT]))
+    graph.output.append(helper.make_tensor_value_info(DURATIONS_OUTPUT, TensorProto.FLOAT, None))
+    return True
 
 
 def _subgraphs(attribute: onnx.AttributeProto) -> list[onnx.GraphProto]:
@@ -159,6 +192,8 @@ class SeededVoice(PiperVoice):
     rng: np.random.Generator | None = None
     checking: bool = True  # refuse a run that needed more noise than it was given (not in the probe)
     noise_counts: list[int] = field(default_factory=list)  # what the last run took, input by input
+    has_durations: bool = False  # the graph outputs DURATIONS_OUTPUT
+    frames: list[int] | None = None  # the last run's frames of each phoneme id (None: not known)
 
     def phoneme_ids_to_audio(self, phoneme_ids: list[int], syn_config: SynthesisConfig | None = None,
                              include_alignments: bool = False) -> Any:
@@ -178,6 +213,9 @@ class SeededVoice(PiperVoice):
             feeds[NOISE_INPUT.format(k)] = rng.standard_normal(capacity, dtype=np.float32)
         outputs = self.session.run(None, feeds)
         self.noise_counts = [int(np.asarray(outputs[i]).reshape(-1)[0]) for i in range(1, 1 + len(self.capacities))]
+        self.frames = None
+        if self.has_durations:
+            self.frames = [int(f) for f in np.rint(np.asarray(outputs[-1], dtype=np.float64).reshape(-1))]
         for needed, capacity in zip(self.noise_counts, self.capacities, strict=True):
             if self.checking and needed > capacity:
                 raise TTSError(f"a sentence of {len(phoneme_ids)} phoneme ids is longer than the "
@@ -205,11 +243,15 @@ def load_voice(model_path: Path) -> SeededVoice:
                               f"(it has {', '.join(inputs) or 'none'}): not a Piper voice")
     try:
         noises = rewrite_noise(model)
+        durations = add_durations_output(model)
         session = onnxruntime.InferenceSession(model.SerializeToString(), sess_options=session_options(),
                                                providers=["CPUExecutionProvider"])
     except Exception as error:  # noqa: BLE001 - onnxruntime's errors have no common base
         raise TTSRequestError(f"Piper voice {model_path}: its graph cannot run: {_one_line(error)}") from None
-    voice = SeededVoice(session=session, config=piper_config)
+    voice = SeededVoice(session=session, config=piper_config, has_durations=durations)
+    if not durations:
+        log.warning("Piper voice %s: its graph has no phoneme durations (no Ceil node read by CumSum): "
+                    "its renders have no mouth track", model_path)
     try:
         voice.noise_inputs = _probe(voice, noises)
     except TTSRequestError:
@@ -285,7 +327,8 @@ class PiperEngine:
             voice = self._loaded[key] = load_voice(model)
         return voice
 
-    def render(self, text: str, path: str, rate: float, volume: float, voice: str, seed: int = 0) -> None:
+    def render(self, text: str, path: str, rate: float, volume: float, voice: str, seed: int = 0) -> Phones | None:
+        """Write the WAV; its phones, or None when the voice's graph gives no durations."""
         loaded = self.load(voice)
         # espeak-ng's rate is words per minute and its default, DEFAULT_RATE, is prosodyRate 1;
         # Piper's length scale multiplies every duration. So the voice's own pace (its config's
@@ -293,10 +336,26 @@ class PiperEngine:
         # request's rate keeps its meaning, whichever engine speaks.
         length_scale = loaded.config.length_scale * DEFAULT_RATE / rate
         loaded.rng = np.random.default_rng(piper_voices.noise_seed(seed, text, length_scale, voice))
+        chunks: list[bytes] = []
+        phones: Phones | None = [] if loaded.has_durations else None
+        hop, sample_rate = loaded.config.hop_length, loaded.config.sample_rate
         try:
             # The voice's default noise scales (None): its expressiveness, from the seeded noise.
-            chunks = [chunk.audio_int16_bytes
-                      for chunk in loaded.synthesize(text, SynthesisConfig(length_scale=length_scale, volume=volume))]
+            for chunk in loaded.synthesize(text, SynthesisConfig(length_scale=length_scale, volume=volume)):
+                offset = sum(len(c) for c in chunks) // SAMPLE_BYTES
+                audio = chunk.audio_int16_bytes
+                chunks.append(audio)
+                if phones is None:
+                    continue
+                # loaded.frames are this chunk's: the generator runs the graph just before it yields.
+                frames = loaded.frames
+                said = None if frames is None else sentence_phones(
+                    chunk.phoneme_ids, frames, loaded.config.phoneme_id_map, hop, sample_rate, offset)
+                if frames is None or said is None or sum(frames) * hop != len(audio) // SAMPLE_BYTES:
+                    log.warning("Piper's phoneme durations do not match its sound: this render has no mouth track")
+                    phones = None
+                    continue
+                phones.extend(said)
         finally:
             loaded.rng = None
         samples = np.frombuffer(b"".join(chunks), dtype=np.int16).copy()
@@ -308,6 +367,7 @@ class PiperEngine:
             out.setsampwidth(SAMPLE_BYTES)
             out.setframerate(loaded.config.sample_rate)
             out.writeframes(samples.tobytes())
+        return phones
 
 
 def _one_line(error: BaseException) -> str:
