@@ -28,7 +28,9 @@ class Sidecar:
         self.cache = cache
         self.log = cache.parent / "sidecar.log"
         self.args = [BREATHER, "serve", "--port", "0", "--cache", str(cache), "--log-file", str(self.log), *extra]
-        self.env = {**os.environ, "PYTHONPATH": str(HERE), **(env or {})}
+        # The fakes' folder first; a caller's PYTHONPATH kept (a work tree that shares another's venv).
+        path = os.pathsep.join(p for p in (str(HERE), os.environ.get("PYTHONPATH", "")) if p)
+        self.env = {**os.environ, "PYTHONPATH": path, **(env or {})}
         self.running = False
         self.port = 0
 

@@ -116,7 +116,7 @@ def test_measure_at_the_default_rate_shares_the_render_with_an_explicit_one(cli,
     explicit = cli("measure", "--cache", str(tmp_path), "--rate", "175", "Hello there.")
     assert default.returncode == 0 and explicit.returncode == 0, (default.stderr, explicit.stderr)
     assert json.loads(default.stdout)["path"] == json.loads(explicit.stdout)["path"]
-    assert len(list(tmp_path.glob("**/*.wav"))) == 1
+    assert len([f for f in tmp_path.glob("**/*.wav") if not f.name.endswith(".mouth.wav")]) == 1
 
 
 @pytest.mark.parametrize("command", [["render", "FILE", "--out", "OUT"], ["batch", "FILE", "--out", "OUT"],

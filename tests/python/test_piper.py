@@ -19,7 +19,7 @@ from onnx import TensorProto, helper
 from breather.sidecar import piper_voices
 from breather.sidecar.cache import RenderCache, render_key
 from breather.sidecar.piper_engine import NOISE_COUNT, NOISE_INPUT, load_voice, rewrite_noise, session_options
-from breather.sidecar.speech import SpeechRenderer
+from breather.sidecar.speech import RENDER_FORMAT, SpeechRenderer
 from breather.sidecar.tts import (
     DEFAULT_ENGINE,
     ESPEAK_ENGINE,
@@ -170,12 +170,13 @@ def test_voice_settings_take_piper_ids_and_a_seed():
 
 
 def test_espeak_keys_are_what_they_were_and_piper_keys_hold_the_seed(tmp_path):
+    """An espeak-ng render's key names the engine as before Piper came (and the render format)."""
     cache = RenderCache(tmp_path)
     default = SpeechRenderer(cache, TTSPool(1, DEFAULT_ENGINE, start=False))
     espeak = SpeechRenderer(cache, TTSPool(1, ESPEAK_ENGINE, start=False))
     from breather import __version__
     before = render_key(text=TEXT, rate=175.0, volume=1.0, voice="en-us",
-                        engine=f"{ESPEAK_ENGINE}; {engine_version()}; breather {__version__}")
+                        engine=f"{ESPEAK_ENGINE}; {engine_version()}; breather {__version__}", format=RENDER_FORMAT)
     for seed in (0, 7):
         settings = VoiceSettings(voice="en-us", seed=seed)
         assert default.key(TEXT, settings) == espeak.key(TEXT, settings) == before

@@ -85,7 +85,7 @@ def test_wire_names_are_camel_case():
 
 
 def test_a_message_builds_and_parses_back():
-    reply = GroupReply(7, "t", "ok", 0, 12, 3, "word", "Hello there", "/x.wav", 1.5, 0.25, 1.25, "")
+    reply = GroupReply(7, "t", "ok", 0, 12, 3, "word", "Hello there", "/x.wav", 1.5, 0.25, 1.25, "", "/x.mouth.wav")
     built = reply.to_message()
     assert built.address == "/breather/group/reply"
     assert OscMessage(built.dgram).params[6] == "word"

@@ -601,9 +601,9 @@ def test_prefetch_renders_the_next_groups_at_once_and_answers_the_same(sidecar_f
             expect(TextOk, client.load_text("t", text))
             first = group_reply(client.group("t", 0))
             deadline = time.monotonic() + 20
-            while len(list(cache.glob("*.wav"))) < (5 if extra else 1) and time.monotonic() < deadline:
+            while len(list(cache.glob("*[0-9a-f].wav"))) < (5 if extra else 1) and time.monotonic() < deadline:
                 time.sleep(0.05)
-            rendered = len(list(cache.glob("*.wav")))
+            rendered = len(list(cache.glob("*[0-9a-f].wav")))  # the speech, not the mouth tracks
             replies, offset = [first], first.end
             while offset < len(text):
                 replies.append(group_reply(client.group("t", offset)))

@@ -40,9 +40,11 @@ from breather.protocol import (
     NEURAL_VOICE,
     STYLES,
     URGENCY_FACTOR,
+    VISEMES,
     voice_for,
 )
 from breather.sidecar import cache, groups, service, speech, syllables, tts
+from breather.sidecar.visemes import viseme_of
 
 # The exit status of a command stopped by Ctrl-C, as shells give it: 128 + SIGINT.
 INTERRUPTED = 128 + signal.SIGINT
@@ -363,12 +365,17 @@ def _run_measure(args: argparse.Namespace) -> str:
     try:
         spoken = groups.spoken_text(args.text)
         result = renderer.render(spoken, syllables.count_text(spoken), settings)
+        phones = result.phones
+        if phones is None and result.mouth:  # a cached render: its mouth is kept, not its phones
+            phones = renderer.phones(spoken, settings)
     finally:
         renderer.close()
     if result.status == "estimated":
         raise UsageError(f"could not render: {result.message}")
+    listed = [[round(start, 6), round(end, 6), name, VISEMES[viseme_of(name)]] for start, end, name in phones or []]
     fields = {"path": result.path, "duration": result.duration, "speech_start": result.speech_start,
-              "speech_end": result.speech_end, "status": result.status, "spoken": spoken}
+              "speech_end": result.speech_end, "status": result.status, "spoken": spoken, "mouth": result.mouth,
+              "phones": listed}
     return json.dumps(fields, ensure_ascii=False) + "\n"
 
 

@@ -80,6 +80,22 @@ class RequestError(Exception):
         self.code = code
 
 
+# The mouth shapes, Oculus/Meta's visemes in their order: a viseme is its index here (0-14), on
+# both sides (BreatherProtocol.sc holds the same list). PP is p b m (lips closed), FF f v, TH th,
+# DD t d, kk k g, CH ch j sh, SS s z, nn n l, RR r; aa, E, ih, oh, ou the vowels.
+VISEMES = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou")
+# A group's mouth track (``/breather/group/reply``'s ``mouth``): a float WAV of these channels,
+# in this order, from the first sample of the group's speech WAV to its end. ``viseme`` is the
+# shape (an index of VISEMES, as a float), ``visemeNext`` the shape it blends into, ``visemeBlend``
+# (0..1) the weight of visemeNext, ``jaw`` the jaw's opening (0..1). A player reads the first two
+# without interpolation (they are indices); an output with weights takes
+# (1 - visemeBlend) * table[viseme] + visemeBlend * table[visemeNext], which is continuous.
+MOUTH_CHANNELS = ("viseme", "visemeNext", "visemeBlend", "jaw")
+# Its sample rate: 1 ms steps (a 16th of a 60 Hz video frame, finer than any lip movement), and
+# 16 KB a second of speech (4 channels of 4 bytes): small beside the speech it goes with.
+MOUTH_RATE = 1000
+
+
 # `breather serve`'s port when none is given: BreatherSidecar.defaultPort, the one sclang asks
 # when given none, clear of scsynth's 57110 and sclang's 57120 (tests/python/test_protocol_sc.py
 # holds the two together).
@@ -271,6 +287,7 @@ class GroupReply(Message):
     speech_start: float
     speech_end: float
     message: str
+    mouth: str  # the group's mouth track (MOUTH_CHANNELS at MOUTH_RATE), a WAV file; "" when none
 
 
 @osc_message("/breather/error")

@@ -7,6 +7,11 @@ name and moved into place, so a reader never sees half a file and two renders of
 text at once are safe. The cache is bounded in bytes; when it grows past the bound the
 files used longest ago go first (a hit touches its file).
 
+A render is its speech, ``KEY.wav``, and, when its engine said its phones, its mouth track,
+``KEY.mouth.wav`` (``mouth``). The two are one entry: the mouth is moved into place before the
+speech (a reader who finds the speech finds its mouth), touched, pinned, counted and evicted
+with it.
+
 A file handed out for a text is *pinned* to it until the text is released (forgotten,
 replaced or dropped by the sidecar): SuperCollider reads the files of a whole text when it
 renders offline, after asking for all its groups, so eviction must not take the early ones
@@ -16,6 +21,7 @@ they are released.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -30,6 +36,18 @@ import platformdirs
 log = logging.getLogger("breather.cache")
 
 DEFAULT_MAX_BYTES = 512 * 1024 * 1024
+MOUTH_SUFFIX = ".mouth.wav"  # KEY.mouth.wav beside KEY.wav
+_HEX = frozenset("0123456789abcdef")
+
+
+def mouth_path(speech: Path) -> Path:
+    """The mouth track's file beside a render's speech file (which need not exist)."""
+    return speech.with_name(speech.name.removesuffix(".wav") + MOUTH_SUFFIX)
+
+
+def _is_speech(name: str) -> bool:
+    key, dot, ext = name.partition(".")
+    return ext == "wav" and len(key) == 64 and set(key) <= _HEX
 
 
 def default_cache_dir() -> Path:
@@ -68,6 +86,9 @@ class RenderCache:
     def temp_path_for(self, key: str) -> Path:
         return self.directory / f".{key}.{os.getpid()}.{threading.get_ident()}.tmp.wav"
 
+    def mouth_temp_path_for(self, key: str) -> Path:
+        return self.directory / f".{key}.{os.getpid()}.{threading.get_ident()}.tmp{MOUTH_SUFFIX}"
+
     @contextmanager
     def lock(self, key: str) -> Iterator[None]:
         """Serialize the renders of one key inside this process."""
@@ -84,14 +105,22 @@ class RenderCache:
                 os.utime(path)
             except FileNotFoundError:
                 return None
+            with contextlib.suppress(FileNotFoundError):
+                os.utime(mouth_path(path))
             self._pin(pin, path)
         return path
 
-    def commit(self, key: str, temp: Path, pin: str | None = None) -> Path:
-        """Move a finished temporary file into place (pinned to ``pin``), then keep the bound."""
+    def commit(self, key: str, temp: Path, pin: str | None = None, mouth_temp: Path | None = None) -> Path:
+        """Move a finished temporary file, and its mouth track's if there is one, into place
+        (pinned to ``pin``), then keep the bound."""
         path = self.path_for(key)
-        size = temp.stat().st_size
+        size = temp.stat().st_size + (mouth_temp.stat().st_size if mouth_temp is not None else 0)
         with self._evict_guard:
+            if mouth_temp is not None:
+                os.replace(mouth_temp, mouth_path(path))
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    os.remove(mouth_path(path))  # an older render's: not this one's
             os.replace(temp, path)
             self._pin(pin, path)
             self._total += size
@@ -115,15 +144,22 @@ class RenderCache:
             return set().union(*self._pins.values())
 
     def _entries(self) -> list[tuple[int, str, int]]:
+        """(time used, speech path, bytes of speech and mouth) of each render."""
         entries = []
+        mouths: dict[str, int] = {}
         for entry in os.scandir(self.directory):
-            if entry.name.endswith(".wav") and not entry.name.startswith(".") and entry.is_file():
-                try:
-                    info = entry.stat()
-                except FileNotFoundError:
-                    continue
+            if entry.name.startswith(".") or not entry.is_file():
+                continue
+            try:
+                info = entry.stat()
+            except FileNotFoundError:
+                continue
+            if entry.name.endswith(MOUTH_SUFFIX):
+                mouths[entry.name.removesuffix(MOUTH_SUFFIX)] = info.st_size
+            elif _is_speech(entry.name):
                 entries.append((info.st_mtime_ns, entry.path, info.st_size))
-        return entries
+        return [(used, path, size + mouths.get(Path(path).name.removesuffix(".wav"), 0))
+                for used, path, size in entries]
 
     def evict(self) -> None:
         """Remove the unpinned files used longest ago until the cache is within its bound."""
@@ -141,6 +177,8 @@ class RenderCache:
                     total -= size
                 except FileNotFoundError:
                     pass
+                with contextlib.suppress(FileNotFoundError):
+                    os.remove(mouth_path(Path(path)))
             self._total = total
             over = total > self.max_bytes
             if over and not self._over_bound_logged:

@@ -54,7 +54,7 @@ def sentence_phones(phoneme_ids: Sequence[int], frames: Sequence[int], id_map: M
     owned = [int(f) for f in frames]
     kept = [t not in JOINS for t in tokens]
     shares = [0] * len(tokens)
-    for i, token in enumerate(tokens):
+    for i in range(len(tokens)):
         if kept[i]:
             shares[i] += owned[i]
             continue

@@ -286,7 +286,7 @@ class SidecarService:
         rendered = self.renderer.render(group.spoken, group.syllables, settings, pin=request.text_id)
         return GroupReply(request.id, request.text_id, rendered.status, start, end, group.syllables, group.brk,
                           group.spoken, rendered.path, float(rendered.duration), float(rendered.speech_start),
-                          float(rendered.speech_end), rendered.message)
+                          float(rendered.speech_end), rendered.message, rendered.mouth)
 
     def _prefetch_after(self, request: GroupRequest, held: HeldText, offset: int, markers: tuple[str, ...],
                         style: str, settings: VoiceSettings) -> None:

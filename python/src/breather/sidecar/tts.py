@@ -500,7 +500,7 @@ class TTSWorker:
             raise TTSError("the TTS engine's process died") from None
         if status != "ok":
             raise TTSRequestError(message)
-        return message  # the phones, or None
+        return _checked_phones(message)  # the phones, or None
 
     def close(self) -> None:
         with contextlib.suppress(OSError):
