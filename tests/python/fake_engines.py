@@ -2,6 +2,7 @@
 
 ``ScriptedEngine`` writes a short tone for any text, hangs on a text that contains
 "HANG", and raises on one that contains "FAIL". ``BrokenEngine`` cannot start.
+``PlainEspeakEngine`` is the real espeak-ng started as before it gave phonemes.
 """
 
 import time
@@ -39,3 +40,22 @@ class SlowEngine(ScriptedEngine):
         tone = 0.5 * np.sin(np.arange(int(0.06 * len(text) * SAMPLE_RATE)) * 0.1)
         data = np.concatenate([np.zeros(500), tone, np.zeros(500)])
         soundfile.write(path, data, SAMPLE_RATE, subtype="PCM_16", format="WAV")
+
+
+class PlainEspeakEngine:
+    """espeak-ng started by pyttsx3 itself, without phoneme events, as before Breather asked for
+    them (``Pyttsx3Engine`` then gives no phones): the sound to compare with, byte for byte."""
+
+    def __init__(self):
+        import pyttsx3
+
+        from breather.sidecar.tts import Pyttsx3Engine
+
+        self._driver = pyttsx3.init("espeak")
+        self._engine = Pyttsx3Engine()
+
+    def voices(self):
+        return self._engine.voices()
+
+    def render(self, text, path, rate, volume, voice):
+        return self._engine.render(text, path, rate, volume, voice)

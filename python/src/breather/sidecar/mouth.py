@@ -11,17 +11,20 @@ How the phones become a mouth:
    evenly among its vowels); time without phones is ``sil``; neighbours of one shape are one.
 2. **No flicker.** A shape shorter than ``MIN_SHAPE`` would show on one video frame or none: it
    is given to its longer neighbour, except a lip contact (PP, FF: a mouth that never closes on
-   "b" looks wrong), which is widened to MIN_SHAPE from its neighbours instead.
+   "b" looks wrong) or a vowel, which is widened to MIN_SHAPE from its neighbours instead.
 3. **Lips lead.** Lips and jaw move ahead of the sound they shape (avatar-protocols.md,
-   "Coarticulation"): every shape starts ``LIP_LEAD`` before its phone.
-4. **Blends.** Into each shape, ``visemeBlend`` rises from 0 to 1 over ``BLEND`` (smoothstep)
-   before the shape's start, ``visemeNext`` naming it; at its start ``viseme`` becomes it and the
-   blend is 0 again, so ``(1 - blend) * table[viseme] + blend * table[visemeNext]`` is continuous
-   for any table. A ramp takes at most ``RAMP_SHARE`` of the shape before it, so that each shape
-   is held whole for a while. While no blend runs, ``visemeNext`` names the coming shape.
-5. **Jaw.** Each shape's opening (``visemes.JAW``) is a target at its middle, interpolated
-   linearly between; a silence longer than two BLENDs holds 0 from BLEND after its start to BLEND
-   before its end: the jaw closes in pauses and before and after the speech.
+   "Coarticulation"): the change to each shape is centred ``LIP_LEAD`` before its phone starts,
+   but never by more than ``LEAD_SHARE`` of the shape before it (it is still sounding), and not
+   at all out of a lip contact: lips open at the burst they make, so a closure lasts its phone.
+4. **Blends.** Each change is a ramp of ``visemeBlend`` from 0 to 1 (smoothstep) over ``BLEND``,
+   centred where step 3 puts it, at most ``RAMP_SHARE`` of either shape it joins; ``visemeNext``
+   names the coming shape; at the ramp's end ``viseme`` becomes it and the blend is 0 again, so
+   ``(1 - blend) * table[viseme] + blend * table[visemeNext]`` is continuous for any table. The
+   shares keep every shape whole for a part of its phone, and its phone's middle in it. An
+   output of one shape at a time takes ``visemeNext`` once the blend passes 0.5.
+5. **Jaw.** Each shape's opening (``visemes.JAW``) is a target at the middle of the time it
+   leads, interpolated linearly between; a silence's and a contact's is held while the lips
+   hold it: the jaw is smooth, and shut in pauses, on closures, before and after the speech.
 
 Without phones there is no track (``speech`` then gives no mouth file).
 """
@@ -37,18 +40,22 @@ import soundfile
 
 from breather.protocol import MOUTH_CHANNELS, MOUTH_RATE
 from breather.sidecar.tts import Phone
-from breather.sidecar.visemes import FF, JAW, PP, SIL, visemes_of
+from breather.sidecar.visemes import FF, JAW, PP, SIL, VOWELS, visemes_of
 
 # Lips lead their sound by tens of milliseconds; 30 ms is within what viewers accept of picture
 # ahead of sound (BT.1359: +45 ms detectable), so the lead never reads as out of sync.
 LIP_LEAD = 0.03
+# A lead takes at most this share of the shape before it: that sound is still being made.
+LEAD_SHARE = 0.4
 # The time one shape takes to become the next: about four frames at 60 Hz, a quick lip movement.
 BLEND = 0.06
-# A ramp takes at most this share of the shape before it: each shape is held whole for at least the rest.
-RAMP_SHARE = 0.5
+# A blend takes at most this share of either shape it joins: with LEAD_SHARE, each shape is held
+# whole for at least a fifth of it, its phone's middle included.
+RAMP_SHARE = 0.4
 # Shorter than this, a shape shows on at most two frames at 60 Hz: flicker, not speech.
 MIN_SHAPE = 0.04
-CONTACTS = frozenset((PP, FF))  # shapes too telling to drop when short
+CONTACTS = frozenset((PP, FF))  # lips closed or on the teeth: too telling to drop, and released at the sound
+KEPT = CONTACTS | VOWELS  # shapes widened, not dropped, when short
 
 CHANNELS = len(MOUTH_CHANNELS)
 VISEME, NEXT, WEIGHT, JAW_CHANNEL = range(CHANNELS)
@@ -62,7 +69,7 @@ def samples_for(duration: float) -> int:
 
 
 def shapes(phones: Sequence[Phone], duration: float) -> list[tuple[float, float, int]]:
-    """Steps 1 to 3: the shapes (start, end, viseme) in lip time, tiling 0..duration."""
+    """Steps 1 and 2: the shapes (start, end, viseme) in the sound's time, tiling 0..duration."""
     segments: list[Segment] = []
     cursor = 0.0
     for start, end, phoneme in phones:
@@ -78,15 +85,19 @@ def shapes(phones: Sequence[Phone], duration: float) -> list[tuple[float, float,
         cursor = end
     if cursor < duration:
         segments.append([cursor, duration, SIL])
-    segments = _without_flicker(_joined(segments))
-    # Lips lead: every boundary inside the track moves LIP_LEAD earlier (a first shape clipped to 0).
-    led: list[tuple[float, float, int]] = []
-    for i, (start, end, viseme) in enumerate(segments):
-        start = 0.0 if i == 0 else max(0.0, start - LIP_LEAD)
-        end = duration if i == len(segments) - 1 else max(0.0, end - LIP_LEAD)
-        if end > start:
-            led.append((start, end, viseme))
-    return led
+    return [(a, b, v) for a, b, v in _without_flicker(_joined(segments))]
+
+
+def changes(found: Sequence[tuple[float, float, int]]) -> list[tuple[float, float]]:
+    """Steps 3 and 4: for each shape after the first, its ramp (start, end) in the track's time."""
+    ramps = []
+    for (start, end, viseme), (_, after_end, _) in zip(found, found[1:], strict=False):
+        length, after = end - start, after_end - end
+        lead = 0.0 if viseme in CONTACTS else min(LIP_LEAD, LEAD_SHARE * length)
+        ramp = min(BLEND, RAMP_SHARE * length, RAMP_SHARE * after)
+        centre = end - lead
+        ramps.append((centre - ramp / 2, centre + ramp / 2))
+    return ramps
 
 
 def _joined(segments: list[Segment]) -> list[Segment]:
@@ -110,19 +121,20 @@ def _without_flicker(segments: list[Segment]) -> list[Segment]:
         i = next(k for k, s in enumerate(segments) if s is segment)
         before = segments[i - 1] if i > 0 else None
         after = segments[i + 1] if i + 1 < len(segments) else None
-        if segment[2] in CONTACTS and segment[2] != SIL:
+        if segment[2] in KEPT:
+            # Half the missing time from each side, then what one side could not give from the other.
             missing = MIN_SHAPE - (segment[1] - segment[0])
-            for neighbour, side in ((before, 0), (after, 1)):
-                if neighbour is None:
-                    continue
-                spare = max(0.0, (neighbour[1] - neighbour[0]) - MIN_SHAPE)
-                take = min(missing / 2 if (before and after) else missing, spare)
-                if side == 0:
-                    neighbour[1] -= take
-                    segment[0] -= take
-                else:
-                    neighbour[0] += take
-                    segment[1] += take
+            sides = [n for n in (before, after) if n is not None]
+            for share in (missing / len(sides), missing):
+                for neighbour in sides:
+                    spare = max(0.0, (neighbour[1] - neighbour[0]) - MIN_SHAPE)
+                    take = min(share, spare, MIN_SHAPE - (segment[1] - segment[0]))
+                    if neighbour is before:
+                        neighbour[1] -= take
+                        segment[0] -= take
+                    else:
+                        neighbour[0] += take
+                        segment[1] += take
             stuck.add(id(segment))
             continue
         longer = max((n for n in (before, after) if n is not None), key=lambda n: n[1] - n[0])
@@ -141,43 +153,41 @@ def track(phones: Sequence[Phone], duration: float) -> np.ndarray:
     found = shapes(phones, n / MOUTH_RATE)
     if not found:
         return out
-    starts = np.array([s for s, _, _ in found])
-    index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(found) - 1)
+    ramps = changes(found)
+    # Shape k is `viseme` from the end of the ramp into it to the end of the ramp out of it.
+    switches = np.array([0.0] + [b for _, b in ramps])
+    index = np.clip(np.searchsorted(switches, t, side="right") - 1, 0, len(found) - 1)
     current = np.array([v for _, _, v in found], dtype=np.float32)
     following = np.array([v for _, _, v in found[1:]] + [found[-1][2]], dtype=np.float32)
     out[:, VISEME] = current[index]
     out[:, NEXT] = following[index]
-    # Ramps into each next shape, within the shape before it.
     weight = np.zeros(n)
-    for k in range(1, len(found)):
-        before_start, shape_start = found[k - 1][0], found[k][0]
-        ramp = min(BLEND, RAMP_SHARE * (shape_start - before_start))
-        if ramp <= 0:
-            continue
-        a, b = np.searchsorted(t, shape_start - ramp), np.searchsorted(t, shape_start)
-        x = (t[a:b] - (shape_start - ramp)) / ramp
-        weight[a:b] = x * x * (3 - 2 * x)
+    for a, b in ramps:
+        i, j = np.searchsorted(t, a), np.searchsorted(t, b)
+        x = (t[i:j] - a) / (b - a)
+        weight[i:j] = x * x * (3 - 2 * x)
     out[:, WEIGHT] = weight
-    out[:, JAW_CHANNEL] = np.interp(t, *_jaw_knots(found))
+    out[:, JAW_CHANNEL] = np.interp(t, *_jaw_knots(found, ramps))
     return out
 
 
-def _jaw_knots(found: list[tuple[float, float, int]]) -> tuple[np.ndarray, np.ndarray]:
+def _jaw_knots(found: Sequence[tuple[float, float, int]],
+               ramps: Sequence[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """Each shape's jaw target at the middle of the time it leads (between the middles of its
+    ramps); a silence's and a contact's held from the end of the ramp into it to the start of the
+    ramp out of it: the jaw moves when the lips do."""
     times: list[float] = []
     values: list[float] = []
-    for start, end, viseme in found:
-        if viseme == SIL and end - start > 2 * BLEND:
-            times += [start + BLEND, end - BLEND]
-            values += [0.0, 0.0]
+    end_of_track = found[-1][1]
+    for k, (_, _, viseme) in enumerate(found):
+        into = ramps[k - 1] if k > 0 else (0.0, 0.0)
+        out_of = ramps[k] if k < len(ramps) else (end_of_track, end_of_track)
+        if viseme == SIL or viseme in CONTACTS:
+            times += [into[1], out_of[0]]
+            values += [JAW[viseme]] * 2
         else:
-            times.append((start + end) / 2)
+            times.append(((into[0] + into[1]) / 2 + (out_of[0] + out_of[1]) / 2) / 2)
             values.append(JAW[viseme])
-    if found[0][2] == SIL:  # before the speech, shut
-        times.insert(0, 0.0)
-        values.insert(0, 0.0)
-    if found[-1][2] == SIL:
-        times.append(found[-1][1])
-        values.append(0.0)
     return np.array(times), np.array(values)
 
 

@@ -44,23 +44,23 @@ UNITS: dict[str, int] = {"tʃ": CH, "dʒ": CH, "tɕ": CH, "dʑ": CH, "tʂ": CH, 
 
 _LETTERS: dict[int, str] = {
     PP: "pbmɓʙ",
-    FF: "fvɱʋɸβ",
+    FF: "fvɱʋɸβⱱ",
     TH: "θðʘ",
-    DD: "tdɾʈɖɗɽcɟ",
-    KK: "kgɡŋqɢxɣχhɦʔɠħʕʜʢɧ",
+    DD: "tdɾʈɖɗɽcɟʄǀǁǂǃ",  # the clicks too: tongue on the teeth or the ridge
+    KK: "kgɡŋqɢxɣχhɦʔɠħʕʜʢɧɰʛʡ",
     CH: "ʃʒɕʑʂʐçʝ",
     SS: "sz",
     NN: "nlɲɳɫɬɮʎɭʟɴɺ",
     RR: "rɹɻʀʁ",
     AA: "aɑɐæɒʌɶ",
-    E: "eɛəɜɘɞ",
+    E: "eɛəɜɘɞε",  # ε: a Greek epsilon written for ɛ
     IH: "iɪɨɯjᵻ",
     OH: "oɔɤɵøœ",
     OU: "uʊyʏʉwɥʍ",
 }
 LETTERS: dict[str, int] = {letter: viseme for viseme, letters in _LETTERS.items() for letter in letters}
 
-STRESS_AND_LENGTH = "ˈˌːˑ"
+STRESS_AND_LENGTH = "ˈˌːˑ↓↑‿"  # and downstep, upstep, linking: no sound of their own
 PAUSES = "_ ,.;:!?-'\"()…"  # espeak-ng's pause is ""; Piper's pauses are punctuation
 
 
