@@ -36,7 +36,7 @@ from pathlib import Path
 
 from breather import __version__
 from breather.protocol import Status
-from breather.sidecar import mouth, piper_voices
+from breather.sidecar import piper_voices
 from breather.sidecar.cache import RenderCache, mouth_path, render_key
 from breather.sidecar.measure import Measurement, measure
 from breather.sidecar.tts import (
@@ -132,6 +132,9 @@ class SpeechRenderer:
                 phones = self.pool.render(spoken, str(temp), settings)
                 m = measure(temp)
                 if phones is not None:
+                    # Here, not at the top: numpy is not loaded until a render needs it (test_takes).
+                    from breather.sidecar import mouth
+
                     mouth.write(mouth_temp, mouth.track(phones, m.duration))
                 path = self.cache.commit(key, temp, pin, mouth_temp if phones is not None else None)
             except (TTSError, RuntimeError, OSError) as error:
