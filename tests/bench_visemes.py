@@ -46,7 +46,8 @@ def piper_sums(texts: list[str]) -> tuple[int, int]:
         voice.rng = np.random.default_rng(1)
         for chunk in voice.synthesize(text):
             total += 1
-            exact += voice.frames is not None and sum(voice.frames) * voice.config.hop_length == chunk.audio_int16_array.size
+            frames = voice.frames
+            exact += frames is not None and sum(frames) * voice.config.hop_length == chunk.audio_int16_array.size
     voice.rng = None
     return exact, total
 

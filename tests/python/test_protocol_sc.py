@@ -64,7 +64,7 @@ def test_frames_carry_the_first_seven_as_before_then_the_mouth(facts: dict) -> N
 def test_the_mouth_track_has_the_channels_the_sidecar_writes(facts: dict) -> None:
     from breather.sidecar import mouth
 
-    assert facts["mouthTrackChannels"] == len(mouth.CHANNELS)
+    assert facts["mouthTrackChannels"] == mouth.CHANNELS == len(protocol.MOUTH_CHANNELS)
 
 
 def test_the_mirror_values_are_one(facts: dict) -> None:

@@ -81,9 +81,10 @@ class RequestError(Exception):
 
 
 # The mouth shapes, Oculus/Meta's visemes in their order: a viseme is its index here (0-14), on
-# both sides (BreatherProtocol.sc holds the same list). PP is p b m (lips closed), FF f v, TH th,
-# DD t d, kk k g, CH ch j sh, SS s z, nn n l, RR r; aa, E, ih, oh, ou the vowels.
-VISEMES = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou")
+# both sides (BreatherProtocol.visemes holds the same list, held to it by a test). PP is p b m
+# (lips closed), FF f v, TH th, DD t d, kk k g, CH ch j sh, SS s z, nn n l, RR r; aa, E, ih, oh,
+# ou the vowels.
+VISEMES: tuple[str, ...] = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou")
 # A group's mouth track (``/breather/group/reply``'s ``mouth``): a float WAV of these channels,
 # in this order, from the first sample of the group's speech WAV to its end. ``viseme`` is the
 # shape (an index of VISEMES, as a float), ``visemeNext`` the shape it blends into, ``visemeBlend``
@@ -398,10 +399,6 @@ MAX_FRAME_RATE = 1000
 # and that one's weight (0..1).
 MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state",
                                   "jaw", "viseme", "visemeNext", "visemeBlend")
-# The mouth shapes, as Oculus/Meta visemes: a shape's index is its code in the viseme signals
-# (BreatherProtocol.visemes is the same list, held to it by a test). PP: p b m, the lips closed;
-# FF: f v; TH; DD: t d; kk: k g; CH: ch j sh; SS: s z; nn: n l; RR: r; the vowels aa, E, ih, oh, ou.
-VISEMES: tuple[str, ...] = ("sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR", "aa", "E", "ih", "oh", "ou")
 # The columns of a take's NAME-frames.csv (``takefiles`` writes it, ``keys`` reads it): a frame's
 # time and state, its six control values, its counter, then (added later, at the end) the mouth's
 # shape: jaw, viseme, visemeNext, visemeBlend.
