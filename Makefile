@@ -66,6 +66,7 @@ bench: setup
 	$(VENV)/bin/python tests/bench_batch.py 1000 --dask
 	$(VENV)/bin/python tests/bench_realism.py
 	$(VENV)/bin/python tests/bench_word_ends.py
+	$(VENV)/bin/python tests/bench_visemes.py
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_realtime.py
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_response.py
 	tests/harness/with-jack.sh $(VENV)/bin/python tests/bench_mirror_latency.py
