@@ -288,8 +288,9 @@ class Pyttsx3Engine:
     So the first engine of a process starts espeak-ng itself, just as pyttsx3's driver would (the
     same output mode and buffer length, plus the phoneme options) and tells the driver that it
     has been started (``_start_espeak``). A phoneme's end is the next one's start; espeak-ng's
-    pauses come as phonemes named "". The sound is the same, byte for byte (tests/python/
-    test_mouth.py holds a render's hash). Should pyttsx3 have started espeak-ng first in this
+    pauses come as phonemes named "" (a vowel after a liquid or a nasal has its event a little
+    after its start: espeak-ng's choice). The sound is the same, byte for byte, as without the
+    events (test_mouth.py compares the two). Should pyttsx3 have started espeak-ng first in this
     process, ``render`` returns None: no phones, the same sound.
     """
 
