@@ -25,7 +25,11 @@ Routine {
 	"E2E LANGPORT %".format(NetAddr.langPort).postln;
 	2.wait;  // quiet breathing first, and time for a handshake
 	b.say(text);
-	b.addDependant({ cond.signalAll });
+	b.addDependant({ |who, what, event|
+		// Each group's mouth track, for tests/python/test_mouth_live.py.
+		if(what == \group) { "E2E MOUTH % % %".format(event[\time].asStringPrec(17), event[\speechStart].asStringPrec(17), event[\mouth]).postln };
+		cond.signalAll
+	});
 	cond.waitFor(("BREATHER_LIMIT".getenv ? "120").asFloat, { b.speaking.not and: { b.state == \idle } });
 	2.wait;
 	"E2E CLOCK rate % sampleRate % marks % jumps %".format(b.mirror.clock.measuredRate.asStringPrec(12),

@@ -114,6 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
     measure.set_defaults(run=_run_measure)
     measure.add_argument("text", metavar="TEXT")
     _voice_options(measure)
+    measure.add_argument("--seed", type=argtypes.seed, default=DEFAULT_SEED, metavar="N",
+                         help="the character's seed, from which a Piper voice draws its noise: the seed a live "
+                              f"character or a take had gives its group's sound (default {DEFAULT_SEED})")
     _cache_options(measure)
 
     serve = commands.add_parser("serve", help="answer SuperCollider over OSC")
@@ -369,7 +372,7 @@ def _field(text: str) -> str:
 
 
 def _run_measure(args: argparse.Namespace) -> str:
-    settings = tts.VoiceSettings(args.rate, args.volume, voice_for(args.voice))
+    settings = tts.VoiceSettings(args.rate, args.volume, voice_for(args.voice), args.seed)
     try:
         settings.check()
     except ValueError as error:

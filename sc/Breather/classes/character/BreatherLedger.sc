@@ -97,7 +97,8 @@ BreatherLedger {
 		var event = (textId: entry[\id], start: reply[\start], end: reply[\end],
 			text: entry[\string].copyRange(reply[\start], reply[\end] - 1), spoken: reply[\spoken],
 			syllables: reply[\syllables], break: reply[\break], status: reply[\status],
-			time: time, duration: duration, volume: volume, inspiration: inspiration);
+			time: time, duration: duration, volume: volume, inspiration: inspiration,
+			sound: reply[\path], mouth: reply[\mouth], speechStart: reply[\speechStart]);
 		history.add(event);
 		if(history.size > historySize) { history.removeAt(0) };
 		^event

@@ -26,7 +26,8 @@ BreatherReplies {
 	init {
 		mirrors = IdentityDictionary.new;
 		responders = [
-			OSCFunc({ |msg| mirrors[msg[1]] !? { |m| m.receiveFrame(msg.last.asInteger, msg[3 .. 9]) } },
+			// The values, then the count (breatherMirror).
+			OSCFunc({ |msg| mirrors[msg[1]] !? { |m| m.receiveFrame(msg.last.asInteger, msg[3 .. msg.size - 2]) } },
 				'/breather/frame', server.addr).fix,
 			OSCFunc({ |msg| mirrors[msg[1]] !? { |m| m.receiveMark(msg[3].asInteger, msg[4], msg[5]) } },
 				'/breather/mark', server.addr).fix
