@@ -65,7 +65,6 @@ def espeak_take(tmp_path_factory: pytest.TempPathFactory) -> tuple[list[dict[str
 
 def test_the_frames_show_the_mouth_track_at_their_times(espeak_take):
     frames, groups = espeak_take
-    rate = DEFAULT_FRAME_RATE
     compared = same = 0
     for group, m in groups:
         track, track_rate = soundfile.read(m["mouth"], dtype="float32", always_2d=True)
