@@ -13,6 +13,9 @@ var more = BreatherJSON.write((
 	answerGap: BreatherConversation.answerGap, breathBelowSpeech: BreathPlanner.breathBelowSpeech,
 	neuralVoice: BreatherProtocol.neuralVoice, visemes: BreatherProtocol.visemes,
 	mouthTrackChannels: BreatherRig.mouthTrackChannels,
+	// The default tables, complete, for the mirror's end-to-end tests of the mouth's shapes.
+	tables: (blend: BreatherMapping.table(\blend, \default), parameters: BreatherMapping.table(\parameters, \default),
+		arkit: BreatherMapping.table(\values, \arkit)),
 	// The default voice's rule, asked of both sides (test_protocol_sc: VOICE_CASES).
 	voicesFor: [["", ""], ["", "en"], ["", "EN_us"], ["", "en-gb"], ["", "de"], ["de", "en"], ["piper:x", "fr"]]
 		.collect { |pair| BreatherProtocol.voiceFor(*pair) }

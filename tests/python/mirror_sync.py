@@ -15,7 +15,10 @@ from itertools import pairwise
 
 from sclang import Received
 
-from breather.protocol import State
+from breather.protocol import MIRROR_FRAME, State
+
+# Where a frame carries its state (its code), among its arguments.
+STATE_AT = [name for name, _ in MIRROR_FRAME].index("state")
 
 
 def tag(r: Received) -> float:
@@ -53,12 +56,12 @@ def transitions(received: list[Received]) -> tuple[list[Transition], list[Receiv
     """Each state event matched to where the frames change to its state (the change nearest
     its tag); and the events that no change of the frames matches."""
     frames = frames_of(received)
-    changes = [(a, b) for a, b in pairwise(frames) if round(b.params[-1]) != round(a.params[-1])]
+    changes = [(a, b) for a, b in pairwise(frames) if round(b.params[STATE_AT]) != round(a.params[STATE_AT])]
     found: list[Transition] = []
     missed: list[Received] = []
     for event in (r for r in received if r.address.endswith("/state")):
         state = State[str(event.params[0]).upper()]
-        candidates = [(a, b) for a, b in changes if round(b.params[-1]) == state]
+        candidates = [(a, b) for a, b in changes if round(b.params[STATE_AT]) == state]
         if not candidates:
             missed.append(event)
             continue

@@ -34,7 +34,7 @@ BLOCK = 64 / 48000
 def test_the_handshake_gives_the_schema(mirrored):
     assert mirrored.handshake is not None
     name, rate, bus, count, *names = mirrored.handshake
-    assert name == "e2e" and rate == RATE and count == 7 and bus >= 0
+    assert name == "e2e" and rate == RATE and count == len(MIRROR_VALUES) and bus >= 0
     assert names == list(MIRROR_VALUES)
 
 

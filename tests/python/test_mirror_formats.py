@@ -59,6 +59,23 @@ def clip(x: float, lo: float, hi: float) -> float:
     return min(hi, max(lo, x))
 
 
+def sent(entry: dict, values: dict[str, float]) -> float:
+    """What a complete table entry (as BreatherMapping gives it) sends for a frame: a mouth shape
+    weighs the frame's viseme, blended into the next one's, times the value it is from."""
+    x = values[entry["from"]] if entry.get("from") else 1.0
+    if "weights" in entry:
+        w, blend = entry["weights"], values["visemeBlend"]
+        x *= (1 - blend) * w[round(values["viseme"])] + blend * w[round(values["visemeNext"])]
+    low = -math.inf if entry["min"] is None else entry["min"]
+    high = math.inf if entry["max"] is None else entry["max"]
+    return clip(x * entry["scale"] + entry["offset"], low, high)
+
+
+def assert_mouth_shapes(entries: list[dict], got: dict[str, float], values: dict[str, float]) -> None:
+    for entry in entries:
+        assert got[entry["to"]] == pytest.approx(sent(entry, values), abs=F32), entry["to"]
+
+
 def test_values_sends_one_address_per_value(mirrored):
     for values, messages in matched(mirrored, "values"):
         assert [m.address for m in messages] == [f"/breather/e2e/{name}" for name in MIRROR_VALUES]
@@ -82,18 +99,20 @@ def angle_about_x(message: Received) -> float:
     return math.degrees(2 * math.atan2(qx, qw))
 
 
-def test_vmc_sends_blendshapes_then_apply_then_bones(mirrored):
+def test_vmc_sends_blendshapes_then_apply_then_bones(mirrored, facts):
     pairs = matched(mirrored, "vmc")
+    shapes = [e for e in facts["tables"]["blend"] if "weights" in e]
+    assert [e["to"] for e in shapes] == ["A", "I", "U", "E", "O"], "the VRM mouth presets"
     for values, messages in pairs:
-        assert [m.address for m in messages] == [VMC_BLEND_VAL, VMC_BLEND_VAL, VMC_BLEND_APPLY, VMC_BONE_POS,
-                                                 VMC_BONE_POS]
-        a, breath, _, chest, neck = messages
-        assert a.params == ["A", pytest.approx(clip(values["mouth"], 0, 1), abs=F32)]
+        assert [m.address for m in messages] == [VMC_BLEND_VAL] * 6 + [VMC_BLEND_APPLY, VMC_BONE_POS, VMC_BONE_POS]
+        *mouth, breath, _, chest, neck = messages
+        assert_mouth_shapes(shapes, {m.params[0]: m.params[1] for m in mouth}, values)
         assert breath.params == ["Breath", pytest.approx(clip(values["lung"] * 2.5, 0, 1), abs=F32)]
         assert chest.params[0] == "Chest" and neck.params[0] == "Neck"
         assert angle_about_x(chest) == pytest.approx(-2 * values["thorax"], abs=1e-3)
         assert angle_about_x(neck) == pytest.approx(-values["neck"], abs=1e-3)
     assert max(v["mouth"] for v, _ in pairs) > 0.2 and max(v["lung"] for v, _ in pairs) > 0.05, "a take that moves"
+    assert len({round(v["viseme"]) for v, _ in pairs}) >= 10, "and shapes its words"
 
 
 def test_vmc_and_vrchat_send_no_breather_events(mirrored):
@@ -101,30 +120,40 @@ def test_vmc_and_vrchat_send_no_breather_events(mirrored):
         assert not [r for r in mirrored.of(client) if r.address.startswith("/breather/")], client
 
 
-def test_vrchat_sends_avatar_parameters_within_minus_one_to_one(mirrored):
+def test_vrchat_sends_avatar_parameters_within_minus_one_to_one(mirrored, facts):
     table = {"BreatherLung": ("lung", 2.5), "BreatherThorax": ("thorax", 1), "BreatherAbdomen": ("abdomen", 1),
-             "BreatherNeck": ("neck", 0.1), "BreatherNostril": ("nostril", 1), "BreatherMouth": ("mouth", 1)}
+             "BreatherNeck": ("neck", 0.1), "BreatherNostril": ("nostril", 1), "BreatherMouth": ("mouth", 1),
+             "BreatherJaw": ("jaw", 1), "FT/v2/JawOpen": ("jaw", 1)}
+    shapes = [e for e in facts["tables"]["parameters"] if "weights" in e]
+    assert [e["to"] for e in shapes] == ["FT/v2/MouthClosed", "FT/v2/LipFunnel", "FT/v2/LipPucker",
+                                         "FT/v2/MouthStretchLeft", "FT/v2/MouthStretchRight", "FT/v2/LipSuckLower"]
     for values, messages in matched(mirrored, "vrchat"):
-        assert [m.address for m in messages] == [VRCHAT_PARAMETERS + name for name in table]
-        for m, (value, scale) in zip(messages, table.values(), strict=True):
+        names = [*table, *(e["to"] for e in shapes)]
+        assert [m.address for m in messages] == [VRCHAT_PARAMETERS + name for name in names]
+        for m, (value, scale) in zip(messages, table.values(), strict=False):
             (x,) = m.params
             assert -1 <= x <= 1 and x == pytest.approx(clip(values[value] * scale, -1, 1), abs=F32)
+        got = {m.address.removeprefix(VRCHAT_PARAMETERS): m.params[0] for m in messages}
+        assert_mouth_shapes(shapes, got, values)
 
 
 @pytest.mark.parametrize("client", ["vmc:arkit", "values:arkit"])
-def test_the_arkit_table_drives_arkit_blendshapes(mirrored, client):
-    table = {"jawOpen": ("mouth", 1), "noseSneerLeft": ("nostril", 1), "noseSneerRight": ("nostril", 1),
+def test_the_arkit_table_drives_arkit_blendshapes(mirrored, client, facts):
+    table = {"jawOpen": ("jaw", 1), "noseSneerLeft": ("nostril", 1), "noseSneerRight": ("nostril", 1),
              "cheekPuff": ("lung", 0.5)}
-    assert set(table) <= set(ARKIT_BLENDSHAPES)
+    shapes = [e for e in facts["tables"]["arkit"] if "weights" in e]
+    names = [*table, *(e["to"] for e in shapes)]
+    assert set(names) <= set(ARKIT_BLENDSHAPES)
     for values, messages in matched(mirrored, client):
         if client == "vmc:arkit":
             blends = [m for m in messages if m.address == VMC_BLEND_VAL]
-            assert [m.params[0] for m in blends] == list(table)
+            assert [m.params[0] for m in blends] == names
             assert [m.address for m in messages[len(blends):]] == [VMC_BLEND_APPLY, VMC_BONE_POS, VMC_BONE_POS], \
                 "the bones stay the default ones"
-            got = [m.params[1] for m in blends]
+            got = dict(m.params for m in blends)
         else:
-            assert [m.address for m in messages] == [f"/breather/e2e/{name}" for name in table]
-            got = [m.params[0] for m in messages]
+            assert [m.address for m in messages] == [f"/breather/e2e/{name}" for name in names]
+            got = {m.address.removeprefix("/breather/e2e/"): m.params[0] for m in messages}
         want = [clip(values[value] * scale, 0, 1) for value, scale in table.values()]
-        assert got == pytest.approx(want, abs=F32)
+        assert [got[name] for name in table] == pytest.approx(want, abs=F32)
+        assert_mouth_shapes(shapes, got, values)

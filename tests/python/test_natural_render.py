@@ -25,6 +25,8 @@ import pytest
 import soundfile
 from commands import breather
 
+from breather import protocol
+
 PASSAGE = Path(__file__).parents[2] / "examples" / "passage.txt"
 
 
@@ -62,11 +64,12 @@ def test_the_same_seed_gives_the_same_take_and_another_seed_another(default_take
 
 @pytest.mark.sclang
 @pytest.mark.tts
-@pytest.mark.parametrize("voice", ["", "piper:en_US-joe-medium"])
+@pytest.mark.parametrize("voice", ["", "en-us"])
 def test_the_breaths_sit_as_far_below_the_speech_whichever_voice_speaks(default_take, tmp_path, facts, voice):
-    """espeak-ng's voice (the default) and the neural one: breaths within 2 dB of BreathPlanner's target."""
-    figures = default_take[1] if not voice else render(tmp_path / "piper", "--voice", voice)
-    assert figures["spoken_by"]["engine"] == ("piper" if voice else "espeak-ng")
+    """The neural voice (the default) and espeak-ng's: breaths within 2 dB of BreathPlanner's target."""
+    figures = default_take[1] if not voice else render(tmp_path / "espeak", "--voice", voice)
+    neural = {"engine": "piper", "voice": protocol.NEURAL_VOICE}
+    assert figures["spoken_by"] == (protocol.spoken_by(voice) if voice else neural)
     assert figures["breath_to_speech_db"] == pytest.approx(facts["breathBelowSpeech"], abs=2.0)
 
 

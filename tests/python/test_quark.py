@@ -18,7 +18,7 @@ pytestmark = pytest.mark.sclang
 
 QUARK = ROOT / "sc" / "Breather"
 # quark-check.scd's line for a whole class library and nothing else from the installed folder.
-EXPECTED = "CHECK breather true version {version} synthdefs 7 sounds true tests 0 outside 0"
+EXPECTED = "CHECK breather true version {version} synthdefs 8 sounds true tests 0 outside 0"
 
 
 def _sclang(config: Path, script: str, env: dict[str, str]) -> str:

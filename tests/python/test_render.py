@@ -16,14 +16,17 @@ import pytest
 import soundfile
 from commands import breather
 
-from breather.protocol import DEFAULT_FRAME_RATE
+from breather.protocol import DEFAULT_FRAME_RATE, FRAME_COLUMNS
 
 ROOT = Path(__file__).parents[2]
 TEXT = ("Hello there. I was wondering_ whether you could help me find the railway station, "
         "because I seem to have lost my way in the rain. Thank you, you are very kind.")
 BLOCK = 64 / 48000
-# A row of NAME-frames.csv, live or offline: time, state name, six values, frame counter.
-FRAME_ROW = re.compile(r"\d+\.\d{6},(idle|inspiration|expiration|hold)(,-?\d+\.\d{6}){6},\d+")
+# A row of NAME-frames.csv, live or offline: time, state name, six values, frame counter, then
+# the mouth: jaw, viseme, visemeNext (codes), visemeBlend.
+FRAME_ROW = re.compile(r"\d+\.\d{6},(idle|inspiration|expiration|hold)(,-?\d+\.\d{6}){6},\d+"
+                       r",\d+\.\d{6},\d+,\d+,\d+\.\d{6}")
+FRAME_AT = FRAME_COLUMNS.index("frame")
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +91,7 @@ def test_speech_starts_exactly_on_its_expiration(rendered, facts):
 def test_frames_fall_at_exact_frame_times(rendered):
     rows = (rendered / "line-frames.csv").read_text().splitlines()[1:]
     times = [float(r.split(",")[0]) for r in rows]
-    frames = [int(r.split(",")[-1]) for r in rows]
+    frames = [int(r.split(",")[FRAME_AT]) for r in rows]
     assert frames == list(range(1, len(frames) + 1))
     assert all(abs(t - (f - 1) / DEFAULT_FRAME_RATE) < 1e-6 for t, f in zip(times, frames, strict=True))
     assert all(FRAME_ROW.fullmatch(r) for r in rows)

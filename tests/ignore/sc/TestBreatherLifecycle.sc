@@ -40,6 +40,52 @@ TestBreatherLifecycle : BreatherTest {
 		sidecar.free;
 	}
 
+	// A sidecar stopped (SIGSTOP) holds its port and takes no SIGTERM: the watcher kills it and
+	// starts a new one, which binds the port, and the text goes on (issue 24, item 3).
+	test_aStoppedSidecarIsKilledAndReplaced {
+		var port = BreatherTestSupport.freeUdpPort, b, sidecar, stopped, cond = CondVar.new, groups = List.new;
+		var text = "The first line is said before the stop. The second one comes after it, from a new sidecar.";
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		b = this.keep(BreatherTestSupport.character(server, \stopped, port, BreathParams(\lengthUtterance, 7)));
+		this.assert(b.notNil, "the character is ready");
+		if(b.isNil) { ^this };
+		sidecar = b.sidecar;
+		stopped = sidecar.pid;
+		b.addDependant({ |who, what, g| if(what == \group) { groups.add(g) }; cond.signalAll });
+		["kill", "-STOP", stopped.asString].unixCmd(postOutput: false);
+		b.say(text);
+		cond.waitFor(60, { b.speaking.not and: { b.state == \idle } and: { groups.notEmpty } });
+		this.assert(sidecar.restarts >= 1, "the watcher replaced it (% restarts)".format(sidecar.restarts));
+		this.assert(sidecar.pid.notNil and: { sidecar.pid != stopped }, "with a new process");
+		this.assertEquals(("kill -0 % 2>/dev/null; echo $?".format(stopped)).unixCmdGetStdOut.stripWhiteSpace, "1",
+			"the stopped one is gone");
+		this.assertEquals(BreatherTestSupport.joinGroups(groups), text, "and the text was said whole");
+		b.free;
+		sidecar.free;
+	}
+
+	// A sidecar that answers again before it is replaced is kept: stopped for 1.5 s (two
+	// missed pings), it is given dyingLimit more, and continues.
+	test_aSidecarThatAnswersAgainIsKept {
+		var port = BreatherTestSupport.freeUdpPort, b, sidecar, paused, result;
+		if(server.isNil) { ^this.failed(thisMethod, "no server") };
+		b = this.keep(BreatherTestSupport.character(server, \paused, port));
+		this.assert(b.notNil, "the character is ready");
+		if(b.isNil) { ^this };
+		sidecar = b.sidecar;
+		paused = sidecar.pid;
+		["kill", "-STOP", paused.asString].unixCmd(postOutput: false);
+		(sidecar.pingInterval * (sidecar.missesBeforeRestart + 0.5)).wait;
+		["kill", "-CONT", paused.asString].unixCmd(postOutput: false);
+		(BreatherSidecar.dyingLimit + 1).wait;
+		this.assertEquals(sidecar.restarts, 0, "not replaced");
+		this.assertEquals(sidecar.pid, paused, "the same process");
+		result = BreatherTestSupport.speak(b, "Hello again. It answers.", 30);
+		this.assert(result[\finished], "and it speaks");
+		b.free;
+		sidecar.free;
+	}
+
 	// The last character's free stops the sidecar it started; one made at once must not take
 	// the pong of that process, still on its way out, for a living sidecar's (it then waited
 	// for the watcher to restart it, about 3 s, and held its first breath).

@@ -32,6 +32,7 @@ BreatherSidecar {
 	var <port, <addr, <pid, <startedHere = false, <restarts = 0;
 	var <version, <inbox, <maxTextBytes;
 	var responders, pending, watcher, sweeping = false, misses = 0, starting = false, starts = 0, users = 0, fileCounter = 0;
+	var replacing = false;
 	// A process stopped here that has not exited yet, and since when: until it exits, a pong
 	// from it would be taken for a living sidecar's (a character freed, another made at once).
 	var dying, dyingSince;
@@ -273,15 +274,35 @@ BreatherSidecar {
 		if(watcher.notNil) { ^this };
 		watcher = SkipJack({
 			this.ping({ misses = 0 }, {
-				// While a process is being started, its silence is not a miss.
-				misses = if(starting) { 0 } { misses + 1 };
+				// While a process is being started or replaced, its silence is not a miss.
+				misses = if(starting or: { replacing }) { 0 } { misses + 1 };
 				if(misses >= missesBeforeRestart) {
 					misses = 0;
-					restarts = restarts + 1;
-					this.start;
-					this.prAwaitPong({ this.changed(\restarted) }, { |why| why.warn }, 20);
+					this.prReplace;
 				}
 			}, pingInterval * 0.8);
 		}, { pingInterval }, name: "BreatherSidecar %".format(port), clock: SystemClock);
+	}
+
+	// A sidecar that stopped answering gets dyingLimit more to answer (it may have been
+	// stopped for a moment, or been busy): one that does is kept. One that does not, if it was
+	// started here, is killed (SIGKILL: a stopped process takes no SIGTERM, and holds its port
+	// until it is gone), and a new one starts once it has exited, so that the port is free.
+	prReplace {
+		replacing = true;
+		this.prAwaitPong({ replacing = false }, {
+			var old = if(this.prRunningHere) { pid }, deadline = Main.elapsedTime + dyingLimit;
+			restarts = restarts + 1;
+			old !? { thisProcess.platform.killProcessByID(old) };
+			Routine {
+				while { old.notNil and: { pid == old } and: { Main.elapsedTime < deadline } } { dyingPoll.wait };
+				if(pid == old) { pid = nil };  // gone all the same: SIGKILL cannot be refused
+				replacing = false;
+				if(watcher.notNil) {  // not stopped meanwhile
+					this.start;
+					this.prAwaitPong({ this.changed(\restarted) }, { |why| why.warn }, 20);
+				};
+			}.play(SystemClock);
+		}, dyingLimit);
 	}
 }
