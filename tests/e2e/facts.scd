@@ -11,7 +11,8 @@ var more = BreatherJSON.write((
 	lungTop: BreathPlanner.volumeRange[1], maxOnset: BreathPlanner.maxOnset, maxDebt: BreathPlanner.maxDebt,
 	sentenceBreaks: BreathPlanner.sentenceBreaks,
 	answerGap: BreatherConversation.answerGap, breathBelowSpeech: BreathPlanner.breathBelowSpeech,
-	neuralVoice: BreatherProtocol.neuralVoice, visemes: BreatherProtocol.visemes,
+	neuralVoice: BreatherProtocol.neuralVoice, neuralByDefault: BreatherProtocol.neuralByDefault,
+	visemes: BreatherProtocol.visemes,
 	mouthTrackChannels: BreatherRig.mouthTrackChannels,
 	// The default tables, complete, for the mirror's end-to-end tests of the mouth's shapes.
 	tables: (blend: BreatherMapping.table(\blend, \default), parameters: BreatherMapping.table(\parameters, \default),

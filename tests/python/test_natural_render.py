@@ -64,12 +64,11 @@ def test_the_same_seed_gives_the_same_take_and_another_seed_another(default_take
 
 @pytest.mark.sclang
 @pytest.mark.tts
-@pytest.mark.parametrize("voice", ["", "en-us"])
+@pytest.mark.parametrize("voice", ["", "en-us", protocol.NEURAL_VOICE])
 def test_the_breaths_sit_as_far_below_the_speech_whichever_voice_speaks(default_take, tmp_path, facts, voice):
-    """The neural voice (the default) and espeak-ng's: breaths within 2 dB of BreathPlanner's target."""
-    figures = default_take[1] if not voice else render(tmp_path / "espeak", "--voice", voice)
-    neural = {"engine": "piper", "voice": protocol.NEURAL_VOICE}
-    assert figures["spoken_by"] == (protocol.spoken_by(voice) if voice else neural)
+    """The default voice, espeak-ng's and the neural one: breaths within 2 dB of BreathPlanner's target."""
+    figures = default_take[1] if not voice else render(tmp_path / "voice", "--voice", voice)
+    assert figures["spoken_by"] == protocol.spoken_by(voice)
     assert figures["breath_to_speech_db"] == pytest.approx(facts["breathBelowSpeech"], abs=2.0)
 
 

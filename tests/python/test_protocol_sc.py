@@ -125,5 +125,7 @@ VOICE_CASES = [("", ""), ("", "en"), ("", "EN_us"), ("", "en-gb"), ("", "de"), (
 
 
 def test_the_default_voice_follows_one_rule(facts: dict) -> None:
+    assert facts["neuralByDefault"] == protocol.NEURAL_BY_DEFAULT
     assert facts["voicesFor"] == [protocol.voice_for(voice, lang) for voice, lang in VOICE_CASES]
-    assert facts["voicesFor"][:4] == [protocol.NEURAL_VOICE] * 3 + ["en-gb"]
+    english = [protocol.NEURAL_VOICE] * 3 if protocol.NEURAL_BY_DEFAULT else ["", "en", "EN_us"]
+    assert facts["voicesFor"][:5] == [*english, "en-gb", "de"]

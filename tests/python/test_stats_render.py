@@ -17,7 +17,7 @@ import soundfile
 from commands import breather
 
 from breather.offline import stats
-from breather.protocol import NEURAL_VOICE
+from breather.protocol import spoken_by
 
 pytestmark = [pytest.mark.sclang, pytest.mark.tts]
 
@@ -46,7 +46,7 @@ def test_the_stats_agree_with_the_take(rendered):
     breaths = json.loads((out / "station-breaths.json").read_text())
     audio, rate = soundfile.read(str(out / "station.wav"), dtype="float32", always_2d=True)
     figures = json.loads((out / "station-stats.json").read_text())
-    assert figures.pop("spoken_by") == {"engine": "piper", "voice": NEURAL_VOICE}, "the default voice, the neural one"
+    assert figures.pop("spoken_by") == spoken_by(""), "the default voice"
     assert figures == stats.take_stats(breaths, audio, rate)
     assert figures["groups"] == len(breaths) >= 3
     assert figures["cycles"] == len(breaths) - 1

@@ -283,8 +283,8 @@ def _voice_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=argtypes.positive_number, default=float(DEFAULT_RATE), metavar="R",
                         help=f"speech rate in words per minute (default {DEFAULT_RATE:g})")
     parser.add_argument("--volume", type=float, default=1.0, metavar="V", help="TTS volume 0..1 (default 1)")
-    parser.add_argument("--voice", default="", metavar="ID", help="a TTS voice id (default: the neural voice, "
-                        f"{NEURAL_VOICE})")
+    parser.add_argument("--voice", default="", metavar="ID",
+                        help=f"a TTS voice id (default: espeak-ng's; the neural one is {NEURAL_VOICE})")
 
 
 def _cache_options(parser: argparse.ArgumentParser) -> None:

@@ -45,7 +45,7 @@ TestBreatherGlides : UnitTest {
 		this.assertEquals(settings.seed, 7, "the seed given");
 		this.assertEquals(settings.style, BreatherProtocol.defaultStyle, "the default style");
 		this.assertException({ settings.voice = "en; rm -rf" }, Error, "a voice is a plain id");
-		this.assertEquals(settings.voice, BreatherProtocol.neuralVoice, "and stays as it was: the default, the neural voice in English");
+		this.assertEquals(settings.voice, BreatherProtocol.voiceFor("", ""), "and stays as it was: the default");
 		settings.lang = "de";
 		this.assertEquals(settings.voice, "de", "espeak-ng's voice of the language in another");
 		settings.lang = "";
@@ -56,7 +56,7 @@ TestBreatherGlides : UnitTest {
 		settings.voice = "piper:/voices/my voice.onnx".replace(" ", "_");
 		this.assert(settings.voice.beginsWith("piper:/"), "a Piper voice may be named by its file");
 		settings.voice = "";
-		this.assertEquals(settings.voice, BreatherProtocol.neuralVoice, "\"\" is the default again");
+		this.assertEquals(settings.voice, BreatherProtocol.voiceFor("", ""), "\"\" is the default again");
 		this.assertException({ settings.style = \shouting }, Error, "an unknown style is refused");
 		this.assertException({ settings.seed = -1 }, Error, "so is a seed out of range");
 		this.assertException({ settings.markers = "xyz" }, Error, "and unknown markers");

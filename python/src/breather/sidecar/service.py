@@ -429,7 +429,7 @@ def _warm_up() -> None:
     soundfile and numpy (measure imports them where it uses them); num2words and pyphen
     (normalize and syllables: for numbers, and for words the dictionary does not list)."""
     count_word("warm")
-    for module in ("soundfile", "num2words", "pyphen"):
+    for module in ("soundfile", "num2words", "pyphen", "breather.sidecar.mouth"):
         importlib.import_module(module)
 
 
