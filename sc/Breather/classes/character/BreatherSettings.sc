@@ -1,9 +1,8 @@
 /*
 BreatherSettings: what a character asks the sidecar with its breath groups, besides its
 parameters: the TTS `voice` (an id as `breather voices` lists them, espeak-ng's or Piper's;
-set to "" for the default: BreatherProtocol.voiceFor, the neural voice in English, espeak-ng
-in other languages; `voice` answers the voice that speaks) and `lang` (espeak-ng's names; ""
-is English),
+set to "" for the default: BreatherProtocol.voiceFor, espeak-ng's voice of the language;
+`voice` answers the voice that speaks) and `lang` (espeak-ng's names; "" is English),
 the pause `markers`, the placement `style` (\reading, \spontaneous, \paper) and the `seed`
 of the breaths' variation (BreathVariation).
 
