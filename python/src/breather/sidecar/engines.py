@@ -9,8 +9,9 @@ espeak-ng must start, as before (without it the engine does not start). Piper ma
 (its packages not installed) or its voice broken: espeak-ng voices speak all the same, and a
 Piper voice is refused with the reason. ``VoiceEngines`` loads the shipped Piper voice when
 the worker starts, so that the first group said with it does not wait the model's load (about
-a second); ``LazyVoiceEngines`` loads it at its first use, for sidecars that speak espeak-ng
-only (a crowd's: each worker's model is some 100 MB).
+2.5 s); ``LazyVoiceEngines``, the default (``tts.DEFAULT_ENGINE``: the default voice is
+espeak-ng's), loads it at its first use, so that sidecars that speak espeak-ng only (a crowd's)
+hold no model (some 200 MB a worker).
 """
 
 from __future__ import annotations

@@ -48,14 +48,17 @@ from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
 
 # espeak-ng alone; what DEFAULT_ENGINE was before Piper (its renders' cache keys still name it).
 ESPEAK_ENGINE = "breather.sidecar.tts:Pyttsx3Engine"
-# espeak-ng and Piper, by voice id, loading the shipped Piper voice (the default voice in
-# English: protocol.voice_for) as a worker starts, so that the first `say` never waits the
-# model's load (engines.VoiceEngines).
-DEFAULT_ENGINE = "breather.sidecar.engines:VoiceEngines"
-# The same, loading a Piper voice at its first use (engines.LazyVoiceEngines): for what only
-# lists or checks voices, and for sidecars that speak espeak-ng only (a model is some 100 MB a worker).
-LISTING_ENGINE = "breather.sidecar.engines:LazyVoiceEngines"
-COMPOSITE_ENGINES = (DEFAULT_ENGINE, LISTING_ENGINE)
+# espeak-ng and Piper, by voice id, loading a Piper voice at its first use
+# (engines.LazyVoiceEngines): the default voice is espeak-ng's (protocol.voice_for), and a model
+# is some 200 MB and 2.5 s of a core a worker.
+DEFAULT_ENGINE = "breather.sidecar.engines:LazyVoiceEngines"
+# For what only lists or checks voices: loads nothing either.
+LISTING_ENGINE = DEFAULT_ENGINE
+# The same, loading the shipped Piper voice as a worker starts (engines.VoiceEngines), so that
+# the first `say` with it never waits the model's load: `breather serve --tts-engine` this, or
+# in sclang BreatherSidecar.extraArgs = ["--tts-engine", tts.PRELOADING_ENGINE's value].
+PRELOADING_ENGINE = "breather.sidecar.engines:VoiceEngines"
+COMPOSITE_ENGINES = (DEFAULT_ENGINE, PRELOADING_ENGINE)
 # espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV it writes has this rate (a Piper
 # voice writes its own rate: 22,050 Hz for the shipped one; readers take the rate from the file).
 SAMPLE_RATE = 22050

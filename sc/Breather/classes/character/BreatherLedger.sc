@@ -239,14 +239,18 @@ BreatherLedger {
 		p[\reply] = reply;
 		if(reply[\status] == "ok") {
 			Routine {
-				var buf = Buffer.read(server, reply[\path]), told = BreatherSync.info(buf);
+				// The speech and its mouth track, read at once: one wait for both.
+				var buf = Buffer.read(server, reply[\path]);
+				var track = if((reply[\mouth] ? "").notEmpty) { Buffer.read(server, reply[\mouth]) };
+				var told = BreatherSync.info([buf] ++ (track !? { [track] } ? []));
 				if(prefetch === p and: { freed.not } and: { told } and: { (buf.numFrames ? 0) > 0 }) {
 					p[\buffer] = buf;
 					buffers.add(buf);
-					p[\track] = this.prReadTrack(reply[\mouth]);
-					if(prefetch === p and: { freed.not }) { this.prReady(p) } { this.prFreeGroupBuffers(p) };
+					p[\track] = this.prKeepTrack(track, reply[\mouth]);
+					this.prReady(p);
 				} {
 					buf.free;
+					track !? { track.free };
 					if(prefetch === p and: { freed.not }) {
 						"Breather %: the server could not read %; speaking on an estimate".format(name, reply[\path]).warn;
 						reply[\status] = "estimated";
@@ -305,14 +309,11 @@ BreatherLedger {
 		[\buffer, \track].do { |key| group[key] !? { |buf| this.prFreeBuffer(buf) }; group[key] = nil };
 	}
 
-	// In a Routine: the mouth track at `path` read into a buffer, or nil (none, or unreadable:
-	// the group is spoken all the same, its mouth shut).
-	prReadTrack { |path|
-		var buf, told;
-		if(path.isNil or: { path.isEmpty }) { ^nil };
-		buf = Buffer.read(server, path);
-		told = BreatherSync.info(buf);
-		if(told and: { (buf.numFrames ? 0) > 0 } and: { buf.numChannels == BreatherRig.mouthTrackChannels }) {
+	// The mouth track read into `buf` (from `path`), kept; or nil (none, or unreadable: the
+	// group is spoken all the same, its mouth shut).
+	prKeepTrack { |buf, path|
+		if(buf.isNil) { ^nil };
+		if((buf.numFrames ? 0) > 0 and: { buf.numChannels == BreatherRig.mouthTrackChannels }) {
 			buffers.add(buf);
 			^buf
 		};
