@@ -399,16 +399,15 @@ MIRROR_PREFIX = "/breather"
 # finer than that would interpolate between frames and add nothing.
 DEFAULT_FRAME_RATE = 60
 MAX_FRAME_RATE = 1000
-# The mouth's shape from the speech's phonemes came last (so that older clients read the first
-# seven as before): the jaw (0..1), the viseme (VISEMES, as its index), the one it blends into
-# and that one's weight (0..1).
-MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state",
-                                  "jaw", "viseme", "visemeNext", "visemeBlend")
+# The mouth's shape from the speech's phonemes: the jaw (0..1), the viseme (VISEMES, as its
+# index), the one it blends into and that one's weight (0..1). Added last to the mirror's values
+# and to the frames' columns, so that older clients and readers read the rest as before.
+MOUTH_VALUES: tuple[str, ...] = ("jaw", "viseme", "visemeNext", "visemeBlend")
+MIRROR_VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth", "state", *MOUTH_VALUES)
 # The columns of a take's NAME-frames.csv (``takefiles`` writes it, ``keys`` reads it): a frame's
-# time and state, its six control values, its counter, then (added later, at the end) the mouth's
-# shape: jaw, viseme, visemeNext, visemeBlend.
+# time and state, its six control values, its counter, then the mouth.
 FRAME_COLUMNS: tuple[str, ...] = ("time", "state", "lung", "thorax", "abdomen", "neck", "nostril", "mouth", "frame",
-                                  "jaw", "viseme", "visemeNext", "visemeBlend")
+                                  *MOUTH_VALUES)
 # /breather/<name>/frame: the counter, the frame's time (seconds since the character started,
 # on the events' clock: its bundle's time tag less the character's latency), then the seven
 # values; the state travels as its code (State).

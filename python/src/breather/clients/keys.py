@@ -50,14 +50,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from breather.protocol import FRAME_COLUMNS, MAX_FRAME_RATE, VISEMES, State
+from breather.protocol import FRAME_COLUMNS, MAX_FRAME_RATE, MOUTH_VALUES, VISEMES, State
 
 FORMAT = "breather-keys"
 VERSION = 1
 VALUES: tuple[str, ...] = ("lung", "thorax", "abdomen", "neck", "nostril", "mouth")
-# The mouth of the phonemes, in the mirror's order (protocol.MIRROR_VALUES after the state, FRAME_COLUMNS
-# after the frame): the jaw and the blend are interpolated; the visemes are indices into VISEMES, held.
-MOUTH_VALUES: tuple[str, ...] = ("jaw", "viseme", "visemeNext", "visemeBlend")
+# The mouth of the phonemes (protocol.MOUTH_VALUES): the jaw and the blend are interpolated; the
+# visemes are indices into VISEMES, held.
 MOUTH_INTERPOLATED: tuple[str, ...] = ("jaw", "visemeBlend")
 MOUTH_HELD: tuple[str, ...] = ("viseme", "visemeNext")
 # The columns of a frames CSV written before frames carried the mouth: still read, without mouth keys.

@@ -55,8 +55,8 @@ DEFAULT_ENGINE = "breather.sidecar.engines:LazyVoiceEngines"
 # For what only lists or checks voices: loads nothing either.
 LISTING_ENGINE = DEFAULT_ENGINE
 # The same, loading the shipped Piper voice as a worker starts (engines.VoiceEngines), so that
-# the first `say` with it never waits the model's load: `breather serve --tts-engine` this, or
-# in sclang BreatherSidecar.extraArgs = ["--tts-engine", tts.PRELOADING_ENGINE's value].
+# the first `say` with it never waits the model's load: give it to `breather serve --tts-engine`
+# (in sclang, through BreatherSidecar.extraArgs).
 PRELOADING_ENGINE = "breather.sidecar.engines:VoiceEngines"
 COMPOSITE_ENGINES = (DEFAULT_ENGINE, PRELOADING_ENGINE)
 # espeak-ng speaks at 22,050 Hz, as pyttsx3 assumes; every WAV it writes has this rate (a Piper
