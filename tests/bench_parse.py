@@ -2,11 +2,17 @@
 
 Parses 1 MB and 4 MB of prose (the test fixture repeated, with its numbers and
 abbreviations) and prints the best of three runs for each and their ratio. A linear parser gives a
-ratio near 4; the goal is 1 MB in under 1 s and a ratio under 4.5. Then a million characters of Chinese
-without spaces, where every character is a word. All with the default budget and urgency rule.
+ratio near 4; the goal is 1 MB in under 1 s and a ratio under 4.5. Then the whole command as a user
+runs it, `breather parse FILE` of 1 MB (Python's start and the syllable dictionary's load included),
+and a million characters of Chinese without spaces, where every character is a word. All with the
+default budget, style and urgency rule.
 Run: .venv/bin/python tests/bench_parse.py
 """
 
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -48,6 +54,16 @@ def main() -> None:
     print(f"1 MB: {t1:.3f} s ({g1} groups)")
     print(f"4 MB: {t4:.3f} s ({g4} groups)")
     print(f"ratio 4 MB / 1 MB: {t4 / t1:.2f}  (linear = 4.0; goal < 4.5, and 1 MB < 1 s)")
+    with tempfile.NamedTemporaryFile("w", suffix=".txt", encoding="utf-8") as file:
+        file.write(one)
+        file.flush()
+        command = [str(Path(sys.executable).parent / "breather"), "parse", file.name]
+        walls = []
+        for _ in range(3):
+            start = time.perf_counter()
+            subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+            walls.append(time.perf_counter() - start)
+    print(f"breather parse of 1 MB, the whole command: {statistics.median(walls):.3f} s (median of 3)")
     tc, gc = seconds(text_of(1_000_000, CHINESE * 40))
     print(f"1 M characters of Chinese (each a word): {tc:.3f} s ({gc} groups)")
 

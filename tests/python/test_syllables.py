@@ -1,5 +1,6 @@
 """Syllable counts: the CMU dictionary first, normalized tokens, and the estimate."""
 
+import json
 import random
 import re
 import subprocess
@@ -101,3 +102,23 @@ def test_normalize_uses_the_dictionary_without_importing_syllables():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
+
+
+def test_the_dictionarys_counts_are_cached_and_a_bad_cache_is_counted_again(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    path = cmu.cache_file()
+    assert tmp_path in path.parents
+    counted = cmu._load()
+    assert json.loads(path.read_text()) == counted == cmu._count_dictionary()
+    assert counted["breathing"] == 2
+    path.write_text('{"breathing": 9')  # cut short, as a full disk could leave it
+    assert cmu._load() == counted
+    assert json.loads(path.read_text()) == counted  # and written again
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary files left
+
+
+def test_an_unwritable_cache_folder_only_means_counting_again(tmp_path, monkeypatch):
+    blocked = tmp_path / "file"
+    blocked.write_text("")  # a file where the folder would be: no folder can be made in it
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocked))
+    assert cmu._load()["breathing"] == 2

@@ -120,6 +120,7 @@ import bisect
 import re
 import zlib
 from array import array
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from itertools import accumulate
 
@@ -148,6 +149,10 @@ _INITIAL = re.compile(f"(?![{SYLLABIC_CHARS}])[^\\W\\d_]\\.")  # "J." but not "�
 # Symbols and Arrows (⭐). Letter-like signs that are words (© ™ °) and arrows stay.
 _PICTOGRAPHS = "\U0001f000-\U0001faff\u2300-\u23ff\u25a0-\u25ff\u2600-\u27bf\u2b00-\u2bff"
 _EMOJI_MARKS = "\ufe0e\ufe0f\u20e3\U000e0020-\U000e007f"  # variation selectors, keycap, tags
+# White space after a word that holds a line break (the "\n" marker), or a blank line (a
+# paragraph end: two line feeds, or two carriage returns, in the one run of white space).
+_LINE_BREAK = re.compile(r"[\n\r]")
+_BLANK_LINE = re.compile(r"\n\s*\n|\r\s*\r")
 _UNSPOKEN = re.compile(f"[{_PICTOGRAPHS}](?:[{_EMOJI_MARKS}]|\u200d[{_PICTOGRAPHS}])*|[{_EMOJI_MARKS}]")
 
 # Boundary strengths of the reading and spontaneous styles, weakest first (the module's text).
@@ -226,6 +231,13 @@ def parse_markers(spec: str | None) -> tuple[str, ...]:
     return tuple(markers)
 
 
+def _starts_clause(token: str, clause_words: frozenset[str]) -> bool:
+    """Whether a word starts a clause or a phrase (``CLAUSE_WORDS``), as "qu'il" does."""
+    word = token.lstrip(_OPENERS).lower()
+    head = word.split("'")[0].split("’")[0]  # "qu'il", "jusqu'à"
+    return word.rstrip(".,;:!?…\"”»)") in clause_words or head in clause_words
+
+
 def spoken_text(text: str) -> str:
     """The words of a slice as they are to be spoken: no underscores, no emoji, single spaces."""
     return " ".join(_UNSPOKEN.sub(" ", text).replace("_", " ").split())
@@ -237,6 +249,7 @@ class TextIndex:
     def __init__(self, text: str, markers: tuple[str, ...] = DEFAULT_MARKERS, lang: str = "en"):
         syllables.check_language(lang)
         self._strengths: bytearray | None = None  # boundary_strengths(), on first use
+        self._candidates: array[int] | None = None  # boundary_candidates(), on first use
         self.text = text
         self.markers = markers
         self.lang = lang
@@ -249,25 +262,45 @@ class TextIndex:
         self.cumulative = array("I", accumulate(counts, initial=0))
         # For each marker: the indices of the words after which it falls, ascending.
         self.marker_words: dict[str, array[int]] = {m: array("I") for m in markers}
-        for i, (a, b) in enumerate(spans):
-            for m in self._markers_after(i, a, b):
+        self._index_markers()
+
+    def _index_markers(self) -> None:
+        text, starts, ends = self.text, self.word_starts, self.word_ends
+        if "\n" in self.markers:
+            self.marker_words["\n"] = array("I", self._words_before(_LINE_BREAK))
+        token_markers = tuple(m for m in self.markers if m != "\n")
+        if not token_markers:
+            return
+        # A token's markers depend on the token alone, except for the last word's (a period
+        # there is no abbreviation's): natural text repeats its tokens, so each is looked at once.
+        seen: dict[str, tuple[str, ...]] = {}
+        last = len(starts) - 1
+        for i in range(last + 1):
+            token = text[starts[i]:ends[i]]
+            found = seen.get(token)
+            if found is None or i == last:
+                found = self._token_markers(token, i, token_markers)
+                if i != last:
+                    seen[token] = found
+            for m in found:
                 self.marker_words[m].append(i)
 
-    def _markers_after(self, i: int, a: int, b: int) -> list[str]:
-        token = self.text[a:b]
+    def _words_before(self, gap: re.Pattern[str]) -> list[int]:
+        """The words whose following white space holds a match of ``gap``, ascending: found
+        in the text at once, not gap by gap (only white space lies between two words)."""
+        found: list[int] = []
+        for match in gap.finditer(self.text):
+            word = bisect.bisect_right(self.word_ends, match.start()) - 1
+            if word >= 0 and (not found or found[-1] != word):  # leading white space has none
+                found.append(word)
+        return found
+
+    def _token_markers(self, token: str, i: int, markers: tuple[str, ...]) -> tuple[str, ...]:
         bare = token.rstrip(_CLOSERS)
         last = MARKER_EQUIVALENTS.get(bare[-1:], bare[-1:])
-        found = []
-        for m in self.markers:
-            if m == "\n":
-                gap_end = self.word_starts[i + 1] if i + 1 < len(self.word_starts) else len(self.text)
-                if "\n" in self.text[b:gap_end] or "\r" in self.text[b:gap_end]:
-                    found.append(m)
-            elif last == m:
-                if bare.endswith(".") and self._is_abbreviation(bare, i):
-                    continue
-                found.append(m)
-        return found
+        if last not in markers or (last == "." and self._is_abbreviation(bare, i)):
+            return ()
+        return (last,)
 
     def _is_abbreviation(self, bare: str, i: int) -> bool:
         if i + 1 == len(self.word_starts):
@@ -355,21 +388,47 @@ class TextIndex:
                         best, best_cost = word, cost
             if best_cost < float("inf"):
                 return self._finish(start, first, best, "word")
-        short = SHORT_SHARE * budget
-        for word in range(first, ceiling + 1):
-            strength = PARAGRAPH if word == forced else strengths[word]
-            said = cumulative[word + 1] - base
-            cost = STRENGTH_COST[strength]
-            if said < budget:
-                cost += UNDER_COST * (budget - said) / budget
-                if said < short and strength < PARAGRAPH:
-                    cost += SHORT_COST
-            else:
-                cost += OVER_COST * (said - budget) / budget
-            if cost < best_cost:
-                best, best_cost = word, cost
+        # Every plain word boundary costs at least STRENGTH_COST[WORD]: the others are weighed
+        # first (about a third of the boundaries), and the plain ones only when none beats that.
+        candidates = self.boundary_candidates()
+        lo = bisect.bisect_left(candidates, first)
+        hi = bisect.bisect_right(candidates, ceiling, lo=lo)
+        # (A forced "_" is a marker, so at least a COMMA boundary: it is among them.)
+        best, best_cost = self._cheapest(candidates[lo:hi], forced, base, budget)
+        if best_cost >= STRENGTH_COST[WORD]:
+            best, best_cost = self._cheapest(range(first, ceiling + 1), forced, base, budget)
         label = "_" if best == forced else self._break_label(best, strengths[best])
         return self._finish(start, first, best, label)
+
+    def _cheapest(self, words: Iterable[int], forced: int | None, base: int, budget: float) -> tuple[int, float]:
+        """The word of lowest cost among ``words`` (ascending); a tie goes to the earlier."""
+        strengths, cumulative = self.boundary_strengths(), self.cumulative
+        best, best_cost = -1, float("inf")
+        for word in words:
+            strength = PARAGRAPH if word == forced else strengths[word]
+            cost = self._cost(strength, cumulative[word + 1] - base, budget)
+            if cost < best_cost:
+                best, best_cost = word, cost
+        return best, best_cost
+
+    @staticmethod
+    def _cost(strength: int, said: int, budget: float) -> float:
+        """The cost of ending a group of ``said`` syllables at a boundary (the module's text)."""
+        cost = STRENGTH_COST[strength]
+        if said < budget:
+            cost += UNDER_COST * (budget - said) / budget
+            if said < SHORT_SHARE * budget and strength < PARAGRAPH:
+                cost += SHORT_COST
+        else:
+            cost += OVER_COST * (said - budget) / budget
+        return cost
+
+    def boundary_candidates(self) -> array[int]:
+        """The words after which the boundary is stronger than a plain word's, ascending."""
+        if self._candidates is None:
+            strengths = self.boundary_strengths()
+            self._candidates = array("I", (i for i, s in enumerate(strengths) if s > WORD))
+        return self._candidates
 
     def _first_marker(self, marker: str, first: int, last: int) -> int | None:
         """The first word from ``first`` to ``last`` carrying ``marker``, if it is a marker."""
@@ -390,21 +449,28 @@ class TextIndex:
         count = len(starts)
         clause_words = CLAUSE_WORDS.get(self.lang.lower().replace("_", "-").split("-")[0], frozenset())
         strengths = bytearray(count)
-        for i in range(count):
-            a, b = starts[i], ends[i]
-            gap_end = starts[i + 1] if i + 1 < count else len(text)
-            gap = text[b:gap_end]
-            if i + 1 == count or gap.count("\n") >= 2 or gap.count("\r") >= 2:
-                strengths[i] = PARAGRAPH
-                continue
-            token = text[a:b]
-            strength = self._punctuation_strength(token, i)
+        # Both depend on a token alone (but for the last word, a paragraph end anyway), and
+        # natural text repeats its tokens: each is classified once.
+        punctuation: dict[str, int] = {}
+        starts_clause: dict[str, bool] = {}
+        following = text[starts[0]:ends[0]] if count else ""
+        for i in range(count - 1):
+            token = following
+            following = text[starts[i + 1]:ends[i + 1]]
+            strength = punctuation.get(token)
+            if strength is None:
+                strength = punctuation[token] = self._punctuation_strength(token, i)
             if strength < PHRASE and clause_words:
-                following = text[starts[i + 1]:ends[i + 1]].lstrip(_OPENERS).lower()
-                head = following.split("'")[0].split("’")[0]  # "qu'il", "jusqu'à"
-                if following.rstrip(".,;:!?…\"”»)") in clause_words or head in clause_words:
+                clause = starts_clause.get(following)
+                if clause is None:
+                    clause = starts_clause[following] = _starts_clause(following, clause_words)
+                if clause:
                     strength = PHRASE
             strengths[i] = strength
+        if count:
+            strengths[count - 1] = PARAGRAPH
+        for i in self._words_before(_BLANK_LINE):
+            strengths[i] = PARAGRAPH
         for marked in self.marker_words.values():
             for i in marked:
                 strengths[i] = max(strengths[i], COMMA)
