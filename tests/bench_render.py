@@ -41,7 +41,11 @@ from benchtext import long_text, run_measured
 from breather.protocol import DEFAULT_RATE
 
 BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
-GOALS = {1.0: 60.0, 20.0: 300.0}
+# Issue 23: with the plot, at least 150x on 20 minutes (the 60x goal on a cold minute is retired:
+# its fixed costs are sclang's, Python's and the first group's), and on both lengths a wall time
+# within PLOT_GOAL of --no-plot's.
+GOALS = {20.0: 150.0}
+PLOT_GOAL = 1.3
 
 
 def cores() -> int:
@@ -77,6 +81,7 @@ def main() -> None:
             text = long_text(length)
             source.write_text(text)
             limit_cpu = espeak_seconds(source)
+            walls = []
             for extra in ([], ["--no-plot"]):
                 cache = Path(tmp) / f"cache{len(extra)}"
                 env = {**os.environ, "XDG_CACHE_HOME": str(cache)}
@@ -85,15 +90,20 @@ def main() -> None:
                 if run.result.returncode != 0:
                     raise SystemExit(f"render failed: {run.result.stderr}")
                 audio = soundfile.info(str(out / "take.wav")).duration
-                goal = GOALS.get(length)
+                goal = GOALS.get(length) if not extra else None
+                walls.append(run.wall)
                 nrt, work = run.cpu.get("scsynth", 0.0), sum(run.cpu.values())
+                speed, limit = audio / run.wall, audio / (work / cores())
                 print(f"{length:g} min text ({len(text.split())} words, {audio:.0f} s of audio), cold cache"
                       f"{' ' + extra[0] if extra else ', with the plot'}: {run.wall:.2f} s wall -> "
-                      f"{audio / run.wall:.1f}x real time{f' (goal >= {goal:g}x)' if goal else ''}; limits: "
+                      f"{speed:.1f}x real time{f' (goal >= {goal:g}x)' if goal else ''}, "
+                      f"{speed / limit:.2f} of the limit of all the work; limits: "
                       f"espeak-ng {audio / (limit_cpu / cores()):.0f}x ({limit_cpu:.1f} s of synthesis / {cores()} "
                       f"cores), NRT {audio / nrt:.0f}x ({nrt:.1f} s of scsynth, one core), all the work "
-                      f"{audio / (work / cores()):.0f}x ({work:.1f} s of CPU / {cores()} cores); "
+                      f"{limit:.0f}x ({work:.1f} s of CPU / {cores()} cores); "
                       f"peak RSS {run.rss_kb / 1024:.0f} MiB", flush=True)
+            print(f"{length:g} min: the plot's wall time over --no-plot's {walls[0] / walls[1]:.2f} "
+                  f"(goal <= {PLOT_GOAL:g})", flush=True)
 
 
 if __name__ == "__main__":
