@@ -1,6 +1,7 @@
 """Take reports from what SuperCollider writes: frames.tsv and info.tsv, one CSV format."""
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -175,3 +176,32 @@ def test_the_envelope_is_each_columns_minimum_and_maximum():
     x, low, high = plot.envelope(takefiles.Sound(audio, 10), 0, 20, columns=4)
     assert list(low) == [0.5, 10.5, 20.5, 30.5] and list(high) == [8.5, 18.5, 28.5, 38.5]
     assert list(x) == [0.25, 0.75, 1.25, 1.75]
+
+
+@pytest.mark.slow
+def test_a_long_takes_plots_drawn_beside_a_helper_process_are_those_drawn_alone(tmp_path, monkeypatch):
+    seconds = plot.PAGE_SECONDS * 3 + 10
+    write_render_work(tmp_path, seconds=seconds, rate=8000)
+    rng = np.random.default_rng(2)
+    soundfile.write(str(tmp_path / "take.wav"), rng.uniform(-0.5, 0.5, (int(8000 * seconds), 2)).astype(np.float32),
+                    8000, subtype="PCM_16")
+    take = report.take_from_render("long", TEXT, tmp_path, stems=False)
+    drawn = {}
+    for helpers in (0, 1):
+        monkeypatch.setattr(plot, "PLOT_HELPERS", helpers)
+        out = tmp_path / f"out{helpers}"
+        out.mkdir()
+        called = []
+
+        def meanwhile(helpers=helpers, out=out, called=called):
+            # With a helper, the overview (the first plot) is drawn while this waits for it.
+            deadline = time.monotonic() + (60 if helpers else 0)
+            while not (out / "long.png").exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            called.append((out / "long.png").exists())
+
+        paths = plot.plot(out / "long.png", take, meanwhile=meanwhile)
+        assert called == [bool(helpers)]
+        assert [p.name for p in paths] == ["long.png"] + [f"long-plot-00{k}.png" for k in (1, 2, 3, 4)]
+        drawn[helpers] = [p.read_bytes() for p in paths]
+    assert drawn[0] == drawn[1]

@@ -4,4 +4,5 @@ import sys
 
 from breather.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # not when a spawned helper process imports it
+    sys.exit(main())

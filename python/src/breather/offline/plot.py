@@ -9,15 +9,24 @@ length of the take. A take up to ``PAGE_SECONDS`` long gets one plot, NAME.png; 
 gets NAME.png as an overview of the whole take (the envelope, without the groups' texts) and
 pages NAME-plot-001.png, NAME-plot-002.png... of ``PAGE_SECONDS`` each, drawn as the single
 plot is, with every group's text.
+
+The overview and pages of a long take are drawn in two processes at once: a helper process
+(``PLOT_HELPERS``) takes them from the first, while this one first does what it is given to do
+meanwhile (writing the take's other files) and then takes them from the last, each drawing the
+ones the other has not begun. One helper, not one per core: each drawing process holds about
+125 MB at its peak, and two of them keep the render's processes within their memory goal.
 """
 
 from __future__ import annotations
 
 import gc
 import math
-from collections.abc import Iterator, Sequence
+import multiprocessing
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -29,6 +38,8 @@ from breather.offline.takefiles import BLOCK_FRAMES, Frame, FramesFile, ReportEr
 PLOT_COLUMNS = 4000
 # A take longer than this gets an overview and pages of this length (see the module's words).
 PAGE_SECONDS = 180.0
+# The processes that draw a long take's plots beside this one (the module's words).
+PLOT_HELPERS = 1
 
 
 def load_plotting() -> Any:
@@ -136,25 +147,72 @@ def plot_paths(out: Path, take: Take) -> list[Path]:
                                          for k in range(1, len(plot_pages(take)) + 1)]
 
 
-def plot(path: Path, take: Take, title: str = "") -> list[Path]:
-    """NAME.png at `path` and, for a long take, the pages beside it; returns their paths."""
+class Span(NamedTuple):
+    """One plot to draw: the take's time from `t0` to `t1` seconds into `path`."""
+
+    path: Path
+    t0: float
+    t1: float
+    title: str
+    labels: bool
+    width: float | None = None
+
+
+def plot_spans(path: Path, take: Take, title: str = "") -> list[Span]:
+    """The plots of a take: NAME.png at `path`, and for a long take the pages beside it."""
     pages = plot_pages(take)
-    paths = plot_paths(path.parent, take) if path.name == f"{take.name}.png" else [path]
     seconds = take.audio.seconds
     if not pages:
-        _plot_span(path, take, 0.0, seconds, title, labels=True)
-        return [path]
-    _plot_span(path, take, 0.0, seconds, title or f"{take.name}: overview of {len(take.breaths)} breath groups "
-               f"({len(pages)} pages of {PAGE_SECONDS:g} s beside it)", labels=False, width=20.0)
+        return [Span(path, 0.0, seconds, title, labels=True)]
+    paths = plot_paths(path.parent, take) if path.name == f"{take.name}.png" else [path]
+    spans = [Span(path, 0.0, seconds, title or f"{take.name}: overview of {len(take.breaths)} breath groups "
+                  f"({len(pages)} pages of {PAGE_SECONDS:g} s beside it)", labels=False, width=20.0)]
     for k, (t0, t1) in enumerate(pages):
         target = paths[k + 1] if len(paths) > k + 1 else path.with_name(f"{path.stem}-plot-{k + 1:03d}.png")
-        _plot_span(target, take, t0, t1, f"{take.name}, page {k + 1} of {len(pages)}: {t0:g}-{t1:g} s", labels=True)
-    return plot_paths(path.parent, take) if path.name == f"{take.name}.png" else paths
+        spans.append(Span(target, t0, t1, f"{take.name}, page {k + 1} of {len(pages)}: {t0:g}-{t1:g} s", labels=True))
+    return spans
 
 
-def _plot_span(path: Path, take: Take, t0: float, t1: float, title: str, labels: bool,
-               width: float | None = None) -> None:
+def plot(path: Path, take: Take, title: str = "", meanwhile: Callable[[], object] | None = None) -> list[Path]:
+    """NAME.png at `path` and, for a long take, the pages beside it; returns their paths.
+    `meanwhile` is called first, while a helper process begins on a long take's plots."""
+    spans = plot_spans(path, take, title)
+    if len(spans) == 1 or PLOT_HELPERS < 1:
+        if meanwhile is not None:
+            meanwhile()
+        for span in spans:
+            _plot_span(take, span)
+    else:
+        _plot_beside(take, spans, meanwhile)
+    return [span.path for span in spans]
+
+
+def _plot_beside(take: Take, spans: list[Span], meanwhile: Callable[[], object] | None) -> None:
+    # Spawned, not forked: this process may have threads (a fork copies their locks as they are).
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(PLOT_HELPERS, mp_context=context, initializer=load_plotting) as helpers:
+        futures = [helpers.submit(_plot_span, take, span) for span in spans]
+        if meanwhile is not None:
+            meanwhile()
+        for span, future in reversed(list(zip(spans, futures, strict=True))):
+            if future.cancel():  # not begun by a helper: drawn here
+                _plot_span(take, span)
+        for span, future in zip(spans, futures, strict=True):
+            _result_or_draw(take, span, future)
+
+
+def _result_or_draw(take: Take, span: Span, future: Future[None]) -> None:
+    if future.cancelled():
+        return
+    try:
+        future.result()
+    except BrokenProcessPool:  # a helper that died (out of memory, a signal): drawn here instead
+        _plot_span(take, span)
+
+
+def _plot_span(take: Take, span: Span) -> None:
     plt = load_plotting()
+    path, t0, t1, title, labels, width = span
 
     # About 40 s of take to 14 inches, so that the groups' texts stay readable; at most 60.
     seconds = t1 - t0

@@ -28,9 +28,14 @@ def write_take(out: Path, take: Take, sound: Path | None = None, plot_it: bool =
     """Write the files of a take (the four, its statistics, and the plot's pages) into `out`; returns their
     paths. `sound`, if given, is a finished 16-bit WAV of the take to use as it is (moved into place
     last: the take may be reading it). ``plot_it=False``: no plot."""
-    paths = write_files(out, take, sound=sound is None)
     if plot_it:
-        paths += plot.plot(out / f"{take.name}.png", take)
+        # The other files are written while a helper process begins on a long take's plots.
+        paths: list[Path] = []
+        plots = plot.plot(out / f"{take.name}.png", take,
+                          meanwhile=lambda: paths.extend(write_files(out, take, sound=sound is None)))
+        paths += plots
+    else:
+        paths = write_files(out, take, sound=sound is None)
     if sound is not None:
         os.replace(sound, paths[0])
     return paths
