@@ -191,7 +191,7 @@ def test_a_long_takes_plots_drawn_beside_a_helper_process_are_those_drawn_alone(
         monkeypatch.setattr(plot, "PLOT_HELPERS", helpers)
         out = tmp_path / f"out{helpers}"
         out.mkdir()
-        called = []
+        called: list[bool] = []
 
         def meanwhile(helpers=helpers, out=out, called=called):
             # With a helper, the overview (the first plot) is drawn while this waits for it.
