@@ -37,14 +37,45 @@ def test_a_bad_line_says_why(tmp_path, row, message):
     assert message in line.error
 
 
-def test_ids_are_unique_and_a_speaker_gives_defaults_that_the_line_overrides(tmp_path):
+def test_a_speaker_gives_defaults_that_the_line_overrides(tmp_path):
     speakers = {"maria": {"preset": "calm", "seed": 7, "prosodyRate": 1.2}}
-    lines = lines_of(tmp_path, ['a,"Hi.",maria,,\n', 'b,"Ho.",maria,loud,3\n', 'a,"Again."\n',
-                                'c,"Who?",nobody\n'], speakers)
+    lines = lines_of(tmp_path, ['a,"Hi.",maria,,\n', 'b,"Ho.",maria,loud,3\n', 'c,"Who?",nobody\n'], speakers)
     assert (lines[0].preset, lines[0].seed, lines[0].settings) == ("calm", 7, [("prosodyRate", 1.2)])
     assert (lines[1].preset, lines[1].seed) == ("loud", 3)
-    assert "given twice" in lines[2].error
-    assert "not in the speakers file" in lines[3].error
+    assert "not in the speakers file" in lines[2].error
+
+
+@pytest.mark.parametrize("rows, message", [
+    (['a,"Hi."\n', 'b,"Ho."\n', 'a,"Again."\n'], r"lines.csv, line 4: id 'a', as on line 2"),
+    (['a,"Hi."\n', ',"No id."\n', 'b,"Ho."\n', ',"None again."\n'], r"lines.csv, line 5: no id, as on line 3"),
+])
+def test_an_id_given_twice_refuses_the_file_naming_both_lines(tmp_path, rows, message):
+    """Two lines of one id would write one take's files and two rows of one id in the index."""
+    with pytest.raises(batch.BatchError, match=message):
+        lines_of(tmp_path, rows)
+
+
+def test_errors_name_the_file_and_its_own_line_numbers(tmp_path):
+    """The header is line 1, a blank line and a text of two lines count; a row of more cells than
+    columns is a bad line of its own, not a parameter named None."""
+    source = tmp_path / "lines.csv"
+    source.write_text('id,text\na,"Hello."\n\nb,"Two\nlines."\nc,Hello, how are you?\n,,\nd,\n')
+    lines = batch.read_lines(source)
+    assert [(line.id, line.number) for line in lines] == [("a", 2), ("b", 4), ("c", 6), ("d", 8)]
+    assert lines[1].text == "Two\nlines." and not lines[1].error
+    assert lines[2].problem() == (f"{source}, line 6: 1 more cells than the header has columns, from ' how are you?' "
+                                  "(a text with a comma needs quotes)")
+    assert lines[3].problem() == f"{source}, line 8: the text is empty"
+    summary = batch.run(lines, tmp_path / "out", plot=False, renderer=FakeRenderer())
+    assert (summary.rendered, summary.failed) == (2, 2)
+    index = [json.loads(r) for r in (tmp_path / "out" / batch.INDEX_NAME).read_text().splitlines()]
+    assert index[2]["error"] == lines[2].problem()
+
+    jsonl = tmp_path / "lines.jsonl"
+    jsonl.write_text('\n{"id": "a", "text": "Hi."}\n\n{"id": "b", "text": "Ho.", "seed": "x"}\n')
+    lines = batch.read_lines(jsonl)
+    assert [line.number for line in lines] == [2, 4]
+    assert lines[1].problem().startswith(f"{jsonl}, line 4: seed 'x'")
 
 
 def test_a_file_that_is_not_a_table_is_refused(tmp_path):
@@ -178,3 +209,12 @@ def test_a_voice_comes_from_the_line_its_speaker_or_the_batch(tmp_path):
     assert lines[0].group_key() != lines[1].group_key()
     assert lines[0].inputs()["voice"] == "piper:en_US-joe-medium"
     assert batch.read_lines(source)[0].voice == "", "no --voice: the default voice of the language"
+
+
+def test_the_command_refuses_an_id_given_twice_before_anything_renders(tmp_path, cli):
+    source = write_csv(tmp_path / "lines.csv", ['a,"Hi."\n', 'a,"Again."\n'])
+    result = cli("batch", str(source), "--out", str(tmp_path / "out"), "--no-plot")
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr == (f"breather: {source}, line 3: id 'a', as on line 2: each line needs an id of its own "
+                             "(it names the take's files and its row of the index)\n")
+    assert not (tmp_path / "out").exists()

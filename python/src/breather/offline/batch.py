@@ -3,11 +3,19 @@
 The lines come from a CSV file (a header row) or a JSON Lines file (one object a line),
 chosen by the file's suffix (``.csv``; ``.jsonl`` or ``.ndjson``). Each line has ``id`` (the
 take's name: letters, digits, ``.``, ``_`` and ``-``, starting with a letter or a digit, at
-most 100 characters, unique in the file) and ``text``, and may have ``speaker`` (a name
+most 100 characters) and ``text``, and may have ``speaker`` (a name
 looked up in the ``--speakers`` file, a JSON object of speaker names to objects of the same
 optional keys: a preset per speaker), ``preset``, ``style``, ``seed``, and any parameter
 of BreathParams by name (``capacityLung``, ``prosodyRate``...), as ``breather render
---set`` takes it. Empty cells are as absent; a line's own cells override its speaker's.
+--set`` takes it. Empty cells are as absent; a line's own cells override its speaker's. A
+CSV line with more cells than the header has columns is a bad line (a text with a comma
+needs quotes); a line whose cells are all empty is as a blank line.
+
+Lines are numbered as the file's lines are (in a CSV the header is line 1, and a line whose
+quoted text holds line breaks counts from where it starts); every error about a line says
+``FILE, line N: ...``. An id is unique in the file: it names the take's files and its row of
+the index, so a file that gives an id twice is refused before anything renders, with both
+lines' numbers.
 
 Each line becomes ID.wav, ID-frames.csv, ID-breaths.json, ID-stats.json and (unless
 ``--no-plot``) ID.png in the output folder, and a row of ``index.jsonl`` there, one JSON
@@ -39,6 +47,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import io
 import json
 import os
 import re
@@ -83,6 +92,11 @@ class Line:
     settings: list[tuple[str, float]] = field(default_factory=list)
     voice: str = ""  # "" for the default voice of the language
     error: str = ""
+    source: str = ""  # the lines file
+
+    def problem(self) -> str:
+        """The error, with the file and line it is about."""
+        return f"{self.source}, line {self.number}: {self.error}"
 
     def inputs(self) -> dict[str, Any]:
         return {"text": self.text, "preset": self.preset, "style": self.style, "seed": self.seed,
@@ -97,7 +111,17 @@ class Line:
         return (self.preset, self.style, self.seed, self.voice, tuple(sorted(self.settings)))
 
 
-def read_rows(path: Path) -> list[dict[str, Any]]:
+@dataclass(frozen=True)
+class Row:
+    """A raw line of the lines file: its line number in the file, its cells by column, and the
+    cells of a CSV line past the header's columns."""
+
+    number: int
+    cells: dict[str, Any]
+    extra: tuple[str, ...] = ()
+
+
+def read_rows(path: Path) -> list[Row]:
     """The raw rows of a .csv or .jsonl file; BatchError when the file cannot be read as one."""
     try:
         data = path.read_text(encoding="utf-8")
@@ -107,10 +131,7 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
         raise BatchError(f"{path} is not UTF-8 text") from None
     suffix = path.suffix.lower()
     if suffix == ".csv":
-        reader = csv.DictReader(data.splitlines())
-        if not reader.fieldnames or "id" not in reader.fieldnames or "text" not in reader.fieldnames:
-            raise BatchError(f"{path}: the header row must name the columns id and text")
-        return [dict(row) for row in reader]
+        return _csv_rows(data, path)
     if suffix in (".jsonl", ".ndjson"):
         rows = []
         for number, text in enumerate(data.splitlines(), 1):
@@ -122,9 +143,30 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
                 raise BatchError(f"{path}, line {number}: not JSON: {error.msg}") from None
             if not isinstance(row, dict):
                 raise BatchError(f"{path}, line {number}: not a JSON object")
-            rows.append(row)
+            rows.append(Row(number, row))
         return rows
     raise BatchError(f"{path}: give a .csv or a .jsonl file")
+
+
+def _csv_rows(data: str, path: Path) -> list[Row]:
+    reader = csv.reader(io.StringIO(data, newline=""))
+    try:
+        header = next(reader, None)
+        if not header or "id" not in header or "text" not in header:
+            raise BatchError(f"{path}: the header row must name the columns id and text")
+        twice = sorted({name for name in header if header.count(name) > 1})
+        if twice:
+            raise BatchError(f"{path}, line 1: the header names {', '.join(map(repr, twice))} twice")
+        rows = []
+        end = reader.line_num
+        for cells in reader:
+            start, end = end + 1, reader.line_num
+            if any(cell.strip() for cell in cells):
+                extra = tuple(cell for cell in cells[len(header):] if cell.strip())
+                rows.append(Row(start, dict(zip(header, cells, strict=False)), extra))
+        return rows
+    except csv.Error as error:
+        raise BatchError(f"{path}, line {reader.line_num}: not CSV: {error}") from None
 
 
 def read_speakers(path: Path | None) -> dict[str, dict[str, Any]]:
@@ -169,30 +211,30 @@ def check_settings(merged: dict[str, Any], known: Sequence[str]) -> tuple[str, s
     return preset, style, int(seed_text), settings
 
 
-def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, Any]], seen: set[str],
-               voice: str = "") -> Line:
+def check_line(row: Row, speakers: dict[str, dict[str, Any]], voice: str = "", source: str = "") -> Line:
     """A Line from a raw row, with `error` set when it is bad (never raises); `voice` is the
-    batch's, for lines whose row and speaker name none."""
+    batch's, for lines whose row and speaker name none; `source` the lines file."""
     cell = _cell
-    raw_id = cell(row.get("id"))
-    line = Line(number, raw_id)
+    cells = row.cells
+    raw_id = cell(cells.get("id"))
+    line = Line(row.number, raw_id, source=source)
     if not ID_PATTERN.fullmatch(raw_id):
         line.error = f"id {raw_id[:100]!r} is not a safe file name (letters, digits, . _ -; at most 100)"
         return line
-    if raw_id in seen:
-        line.error = f"id {raw_id!r} is given twice"
+    if row.extra:
+        line.error = (f"{len(row.extra)} more cells than the header has columns, from {row.extra[0][:40]!r} "
+                      "(a text with a comma needs quotes)")
         return line
-    seen.add(raw_id)
-    speaker = cell(row.get("speaker"))
+    speaker = cell(cells.get("speaker"))
     merged: dict[str, Any] = {"voice": voice} if voice else {}
     if speaker:
         if speaker not in speakers and speakers:
             line.error = f"speaker {speaker!r} is not in the speakers file"
             return line
         merged.update(speakers.get(speaker, {}))
-    merged.update({k: v for k, v in row.items() if cell(v) != ""})
+    merged.update({k: v for k, v in cells.items() if cell(v) != ""})
     line.speaker = speaker
-    line.text = "" if row.get("text") is None else str(row.get("text"))
+    line.text = "" if cells.get("text") is None else str(cells.get("text"))
     if not line.text.strip():
         line.error = "the text is empty"
         return line
@@ -206,10 +248,19 @@ def check_line(number: int, row: dict[str, Any], speakers: dict[str, dict[str, A
 
 
 def read_lines(path: Path, speakers: Path | None = None, voice: str = "") -> list[Line]:
-    """The checked lines of `path`; `voice` is the batch's default (``--voice``)."""
+    """The checked lines of `path`; `voice` is the batch's default (``--voice``). BatchError
+    for a file that cannot be read, or that gives an id twice."""
     table = read_speakers(speakers)
-    seen: set[str] = set()
-    return [check_line(number, row, table, seen, voice) for number, row in enumerate(read_rows(path), 1)]
+    rows = read_rows(path)
+    first: dict[str, int] = {}
+    for row in rows:
+        raw_id = _cell(row.cells.get("id"))
+        if raw_id in first:
+            said = f"id {raw_id[:100]!r}" if raw_id else "no id"
+            raise BatchError(f"{path}, line {row.number}: {said}, as on line {first[raw_id]}: each line needs an id "
+                             "of its own (it names the take's files and its row of the index)")
+        first[raw_id] = row.number
+    return [check_line(row, table, voice, str(path)) for row in rows]
 
 
 def output_names(line_id: str, plot: bool) -> list[str]:
@@ -314,6 +365,8 @@ def run(lines: list[Line], out: Path, workers: int = 1, plot: bool = True, progr
         takes.check_output_dir(out)
     except takes.TakeError as error:
         raise BatchError(str(error)) from None
+    if len({line.id for line in lines}) != len(lines):
+        raise BatchError("the lines' ids are not unique (read_lines refuses such a file)")
     earlier = read_index(out)
     rows: dict[str, dict[str, Any]] = {}
     guard = threading.Lock()
@@ -321,7 +374,7 @@ def run(lines: list[Line], out: Path, workers: int = 1, plot: bool = True, progr
     skipped = 0
     for line in lines:
         if line.error:
-            rows[f"#{line.number}"] = _row(line, plot, "error", f"line {line.number}: {line.error}")
+            rows[line.id] = _row(line, plot, "error", line.problem())
         elif _done_before(earlier.get(line.id), line, plot, out):
             rows[line.id] = earlier[line.id]
             skipped += 1
@@ -332,7 +385,7 @@ def run(lines: list[Line], out: Path, workers: int = 1, plot: bool = True, progr
     progress.update(len(lines) - len(todo))
 
     def write_index() -> None:
-        ordered = [rows.get(line.id if not line.error else f"#{line.number}") for line in lines]
+        ordered = [rows.get(line.id) for line in lines]
         text = "".join(json.dumps(r, ensure_ascii=False) + "\n" for r in ordered if r is not None)
         fd, temp = tempfile.mkstemp(dir=out, prefix=".index-", suffix=".tmp")
         with os.fdopen(fd, "w", encoding="utf-8") as f:
