@@ -192,20 +192,30 @@ def test_each_character_breathes_by_its_own_settings(take, tmp_path):
 # The parameters are BreathParams' to check (sclang's), the voices the engine's to list.
 @pytest.mark.parametrize("case", ["no name", "empty", pytest.param("unknown preset", marks=pytest.mark.sclang),
                                   "bad name", "says nothing", "cast but silent",
-                                  pytest.param("unknown parameter", marks=pytest.mark.sclang), "bad voice",
-                                  pytest.param("unknown voice", marks=pytest.mark.tts), "with stems"])
+                                  pytest.param("unknown parameter", marks=pytest.mark.sclang), "not a number",
+                                  "bad voice",
+                                  pytest.param("unknown voice", marks=pytest.mark.tts), "case", "with stems",
+                                  pytest.param("uncast preset", marks=pytest.mark.sclang)])
 def test_bad_scripts_fail_cleanly(case, tmp_path):
     script, message, extra = {
-        "no name": ("ada: Hello.\nand then she left\n", "line 2: not NAME: text", []),
+        "no name": ("ada: Hello.\nand then she left\n", "bad.txt, line 2: not NAME: text", []),
         "empty": ("# nothing here\n\n", "holds no turns", []),
-        "unknown preset": ("@ada preset=grumpy\nada: Hello.\n", "ada: BreathParams: unknown preset", []),
-        "bad name": ("Dr. Who: Hello.\n", "line 1: 'Dr. Who' is not a character name", []),
-        "says nothing": ("ada:   \n", "line 1: ada says nothing", []),
-        "cast but silent": ("@bob preset=calm\nada: Hello.\n", "line 1: bob is cast but never speaks", []),
-        "unknown parameter": ("@ada lungCapacity=80\nada: Hello.\n", "ada:", []),
-        "bad voice": ("@ada voice=en;rm\nada: Hello.\n", "voice 'en;rm' is not a voice id", []),
-        "unknown voice": ("@ada voice=xx-nope\nada: Hello.\n", "bad.txt: ada: unknown voice 'xx-nope'", []),
+        "unknown preset": ("@ada preset=grumpy\nada: Hello.\n", "bad.txt, line 1: ada: BreathParams: unknown preset",
+                           []),
+        "bad name": ("Dr. Who: Hello.\n", "bad.txt, line 1: 'Dr. Who' is not a character name", []),
+        "says nothing": ("ada:   \n", "bad.txt, line 1: ada says nothing", []),
+        "cast but silent": ("@bob preset=calm\nada: Hello.\n", "bad.txt, line 1: bob is cast but never speaks", []),
+        "unknown parameter": ("\n@ada lungCapacity=80\nada: Hello.\n",
+                              "bad.txt, line 2: ada: BreathParams: unknown parameter 'lungCapacity'", []),
+        "not a number": ("@ada capacityLung=abc\nada: Hello.\n", "bad.txt, line 1: ada: capacityLung: 'abc' is not",
+                         []),
+        "bad voice": ("@ada voice=en;rm\nada: Hello.\n", "bad.txt, line 1: ada: voice 'en;rm' is not a voice id",
+                      []),
+        "unknown voice": ("@ada voice=xx-nope\nada: Hello.\n", "bad.txt, line 1: ada: unknown voice 'xx-nope'", []),
+        "case": ("ada: Hello.\nAda: Hi.\n", "bad.txt, line 2: Ada and ada differ only in case", []),
         "with stems": ("ada: Hello.\n", "--stems is for takes of one text", ["--stems"]),
+        "uncast preset": ("ada: Hello.\n", "bad.txt: ada (not cast: the command line's settings): BreathParams: "
+                          "unknown preset", ["--preset", "grumpy"]),
     }[case]
     path = tmp_path / "bad.txt"
     path.write_text(script)
@@ -225,9 +235,9 @@ def test_the_script_format():
     assert [(t.line, t.name, t.text) for t in script.turns] == [(4, "ada", "Time: nine."), (5, "bob", "Yes.")]
     assert script.cast["ada"] == dialogue.Character("ada", "loud", "reading", 5, "", [("capacityLung", 70.0)])
     assert script.cast["bob"] == dialogue.Character("bob", "loud", "reading", 9, "", [("capacityLung", 90.0)])
-    with pytest.raises(dialogue.ScriptError, match="Ada and ada differ only in case"):
+    with pytest.raises(dialogue.ScriptError, match="s.txt, line 2: ada and Ada differ only in case"):
         dialogue.parse_script("Ada: One.\nada: Two.\n", "s.txt", defaults)
-    with pytest.raises(dialogue.ScriptError, match="line 2: ada is cast twice"):
+    with pytest.raises(dialogue.ScriptError, match="s.txt, line 2: ada is cast twice"):
         dialogue.parse_script("@ada seed=1\n@ada seed=2\nada: One.\n", "s.txt", defaults)
-    with pytest.raises(dialogue.ScriptError, match=r"line 1: ada: seed '-1'"):
+    with pytest.raises(dialogue.ScriptError, match=r"s.txt, line 1: ada: seed '-1'"):
         dialogue.parse_script("@ada seed=-1\nada: One.\n", "s.txt", defaults)

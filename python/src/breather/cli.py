@@ -443,7 +443,7 @@ def _run_dialogue(args: argparse.Namespace) -> str:
             raise UsageError(f"two scripts would make takes of one name: {take}")
         try:
             scripts[take] = dialogue.parse_script(_read_text(name), name, defaults)
-            dialogue.check_voices(scripts[take], name)
+            dialogue.check_voices(scripts[take])
         except dialogue.ScriptError as error:
             raise UsageError(str(error)) from None
         except tts.TTSError as error:

@@ -1,7 +1,8 @@
 // Headless offline dialogue render, run by `breather render --dialogue`: renders the turns
 // listed in $BREATHER_TURNS (lines of "name<TAB>text path", in order) with the cast in
-// $BREATHER_CAST (lines of "name<TAB>preset<TAB>style<TAB>seed<TAB>voice<TAB>settings", the
-// settings as "name=value;name=value", the voice "" for the default) and the breath
+// $BREATHER_CAST (lines of "name<TAB>preset<TAB>style<TAB>seed<TAB>voice<TAB>settings<TAB>where", the
+// settings as "name=value;name=value", the voice "" for the default, `where` the script's file
+// and line that cast the character, which starts the message of an error in them) and the breath
 // recordings $BREATHER_BREATH_SOUNDS (a folder, "" for the default set) into the folder
 // $BREATHER_WORK, through BreatherDialogue.
 // Prints "BREATHER-ERROR <status> <message>" and exits with that status: 2 on bad input or
@@ -21,7 +22,7 @@ Routine {
 		try {
 			cast[row[0]] = (params: BreatherRender.paramsFrom(row[1], row[5] ? ""), style: row[2],
 				seed: BreathVariation.checkSeed(row[3].asInteger), voice: row[4] ? "", breathSounds: sounds);
-		} { |error| failed = failed ? "%: %".format(row[0], clean.(error)) };
+		} { |error| failed = failed ? "%: %".format(row[6] ? row[0], clean.(error)) };
 	};
 	failed !? { fail.(failed) };
 	turns = rows.("BREATHER_TURNS".getenv).collect { |row| [row[0], File.readAllString(row[1])] };

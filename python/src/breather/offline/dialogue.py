@@ -21,6 +21,9 @@ A script is UTF-8 text, one item a line::
   Casting a character that never speaks is an error (most often a misspelt name).
 - Names are case-sensitive, but two names that differ only in case are an error (their
   files would clash on a case-insensitive disk).
+- An error about a line begins ``FILE, line N:``; one in a cast line's settings says so too,
+  those that only sclang can find (an unknown preset or parameter) included: the cast file
+  dialogue.scd reads gives each character's file and line.
 
 The turns are timed as ``Breather.converse`` times them live (BreatherConversation's rule,
 in sclang): each answer's speech begins ``answerGap`` after the end of the turn before, its
@@ -74,10 +77,11 @@ class Character:
     voice: str = ""
     settings: list[tuple[str, float]] = field(default_factory=list)
 
-    def cast_row(self) -> str:
-        """The character's line of dialogue.scd's $BREATHER_CAST."""
+    def cast_row(self, where: str) -> str:
+        """The character's line of dialogue.scd's $BREATHER_CAST; `where` (Script.where) starts
+        the message of an error in its settings that only sclang can find."""
         return "\t".join([self.name, self.preset, self.style, str(self.seed), self.voice,
-                          takes.settings_text(self.settings)]) + "\n"
+                          takes.settings_text(self.settings), re.sub(r"[\t\r\n]", " ", where)]) + "\n"
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,12 @@ class Turn:
 class Script:
     turns: list[Turn]
     cast: dict[str, Character]  # every character who speaks, in the order they first do
+    source: str = ""  # the script's file
+    cast_at: dict[str, int] = field(default_factory=dict)  # the line of each cast line, by name
+
+    def where(self, name: str) -> str:
+        """Where a character's settings come from, to begin an error about them."""
+        return where_cast(self.source, name, self.cast_at.get(name, 0))
 
     def lines_of(self, name: str) -> list[Turn]:
         return [turn for turn in self.turns if turn.name == name]
@@ -134,9 +144,18 @@ def parse_script(text: str, source: str, defaults: Character) -> Script:
     for name in names:
         other = folded.setdefault(name.lower(), name)
         if other != name:
-            raise ScriptError(f"{source}: {other} and {name} differ only in case")
-    cast = {name: _character(name, defaults, *cast_lines.get(name, (0, {}))) for name in names}
-    return Script(turns, cast)
+            first = next(turn.line for turn in turns if turn.name == name)
+            raise ScriptError(f"{source}, line {first}: {name} and {other} differ only in case")
+    cast = {name: _character(name, defaults, source, *cast_lines.get(name, (0, {}))) for name in names}
+    return Script(turns, cast, source, {name: number for name, (number, _) in cast_lines.items()})
+
+
+def where_cast(source: str, name: str, number: int) -> str:
+    """`source`, its line `number` and `name`, or for a character without a cast line (`number`
+    0), the command line that gave its settings."""
+    if number:
+        return f"{source}, line {number}: {name}"
+    return f"{source}: {name} (not cast: the command line's settings)"
 
 
 def _check_name(name: str, where: str) -> None:
@@ -157,7 +176,7 @@ def _pairs(pairs: Sequence[str], where: str) -> dict[str, str]:
     return found
 
 
-def _character(name: str, defaults: Character, number: int, pairs: dict[str, str]) -> Character:
+def _character(name: str, defaults: Character, source: str, number: int, pairs: dict[str, str]) -> Character:
     merged: dict[str, Any] = {"preset": defaults.preset, "style": defaults.style, "seed": str(defaults.seed),
                               **dict(defaults.settings), **pairs}
     try:
@@ -165,11 +184,11 @@ def _character(name: str, defaults: Character, number: int, pairs: dict[str, str
         voice = merged.get("voice", defaults.voice)
         tts.VoiceSettings(voice=voice).check()
     except ValueError as error:
-        raise ScriptError(f"line {number}: {name}: {error}" if number else f"{name}: {error}") from None
+        raise ScriptError(f"{where_cast(source, name, number)}: {error}") from None
     return Character(name, preset, style, seed, voice, settings)
 
 
-def check_voices(script: Script, source: str, engine: str = tts.LISTING_ENGINE) -> None:
+def check_voices(script: Script, engine: str = tts.LISTING_ENGINE) -> None:
     """ScriptError for a cast voice the TTS engine does not have (the sidecar would say the
     turn without it, with estimated times and no sound); TTSError when the engine fails."""
     cast = [c for c in script.cast.values() if c.voice]
@@ -181,7 +200,7 @@ def check_voices(script: Script, source: str, engine: str = tts.LISTING_ENGINE) 
             try:
                 tts.resolve_voice(character.voice, worker.voices)
             except tts.TTSRequestError as error:
-                raise ScriptError(f"{source}: {character.name}: {error}") from None
+                raise ScriptError(f"{script.where(character.name)}: {error}") from None
     finally:
         worker.close()
 
@@ -200,7 +219,7 @@ def render(script: Script, name: str, out: Path, breath_sounds: Path | None = No
             path.write_bytes(turn.text.encode("utf-8"))
             turns.append(f"{turn.name}\t{path}\n")
         (work / "turns.tsv").write_text("".join(turns), encoding="utf-8")
-        (work / "cast.tsv").write_text("".join(c.cast_row() for c in script.cast.values()), encoding="utf-8")
+        (work / "cast.tsv").write_text("".join(c.cast_row(script.where(c.name)) for c in script.cast.values()), encoding="utf-8")
         port = takes.free_port()
         env = {"BREATHER_TURNS": str(work / "turns.tsv"), "BREATHER_CAST": str(work / "cast.tsv"),
                "BREATHER_SIDECAR_PORT": str(port), "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
