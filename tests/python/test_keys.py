@@ -11,7 +11,7 @@ import math
 import pytest
 
 from breather.clients import keys
-from breather.offline.takefiles import Frame, frames_csv
+from breather.offline.takefiles import Frame, breaths, frames_csv
 
 
 def frame_line(name, counter, tag, lung, state="idle", time_=None, arrived=None, **values):
@@ -64,13 +64,25 @@ def test_the_state_is_held_not_interpolated(tmp_path):
 
 
 def test_characters_share_one_timeline(tmp_path):
-    """Key 0 is the first frame of the take; a later character starts at its first grid point."""
+    """Key 0 is the first frame of the take; a later character starts at the grid point at or
+    before its first frame, with that frame's values."""
     lines = [frame_line("ada", n, 100 + n / 10, 0.1) for n in range(0, 11)]
-    lines += [frame_line("bob", n, 100.33 + n / 10, 0.2) for n in range(0, 11)]
+    lines += [frame_line("bob", n, 100.33 + n / 10, 0.2 + n / 100) for n in range(0, 11)]
     doc = keys.keyframes(keys.read_take(write(tmp_path / "t.jsonl", lines)), fps=10)
     ada, bob = (doc["characters"][n]["keys"] for n in ("ada", "bob"))
     assert (ada[0]["frame"], ada[-1]["frame"]) == (0, 10)
-    assert (bob[0]["frame"], bob[-1]["frame"]) == (4, 13)  # 0.33 s in: key 4 (0.4 s) up to 1.33 s
+    assert (bob[0]["frame"], bob[-1]["frame"]) == (3, 13)  # 0.33 s in: key 3 (0.3 s) up to 1.33 s
+    assert bob[0]["lung"] == pytest.approx(0.2) and bob[1]["lung"] == pytest.approx(0.207)
+
+
+def test_characters_that_start_together_start_on_one_frame(tmp_path):
+    """Two characters' frames arrive a few milliseconds apart (each its own frame clock): both
+    start at frame 0, whatever the frame rate."""
+    lines = [frame_line("ada", n, 50 + n / 60, 0.1) for n in range(0, 120)]
+    lines += [frame_line("bob", n, 50.012 + n / 60, 0.2) for n in range(0, 120)]
+    for fps in (24, 30, 60):
+        doc = keys.keyframes(keys.read_take(write(tmp_path / "t.jsonl", lines)), fps=fps)
+        assert [c["keys"][0]["frame"] for c in doc["characters"].values()] == [0, 0], fps
 
 
 def test_a_frame_without_a_tag_counts_at_its_arrival_and_the_mirror_clock_at_its_time(tmp_path):
@@ -103,6 +115,37 @@ def test_a_frames_csv_of_a_render_is_keyed_under_its_name(tmp_path):
     assert len(ada) == 31 and ada[-1]["time"] == pytest.approx(1.0)
     assert all(k["lung"] == pytest.approx(k["time"] / 10, abs=2e-6) for k in ada)
     assert ada[14]["state"] == "inspiration" and ada[15]["state"] == "expiration"
+
+
+def test_a_frames_csv_gets_the_groups_of_the_breaths_file_beside_it(tmp_path):
+    """A render's NAME-breaths.json, as takefiles writes it, gives the markers a recording's
+    group events give; a frames CSV alone gives none."""
+    frames = [Frame(k / 60, "expiration", 0.5, 0.1, 0.2, 1.5, 0.3, 0.0, k + 1) for k in range(241)]
+    (tmp_path / "ada-frames.csv").write_text(frames_csv(frames))
+    assert keys.keyframes(keys.read_take(tmp_path / "ada-frames.csv"), fps=24)["characters"]["ada"]["groups"] == []
+    text = "Hello there.  How_are you?"
+    timeline = [{"start": 0, "end": 12, "inspiration_start": 0.1, "inspiration_end": 0.5, "speech_start": 0.5,
+                 "speech_end": 1.7, "volume": 0.3, "status": "spoken"},
+                {"start": 12, "end": 26, "inspiration_start": 1.8, "inspiration_end": 2.1, "speech_start": 2.125,
+                 "speech_end": 3.5, "volume": 0.2, "status": "spoken"}]
+    (tmp_path / "ada-breaths.json").write_text(json.dumps(breaths(text, timeline)))
+    doc = keys.keyframes(keys.read_take(tmp_path / "ada-frames.csv"), fps=24)
+    assert doc["characters"]["ada"]["groups"] == [
+        {"frame": 12, "time": 0.5, "spoken": "Hello there.", "duration": 1.2},
+        {"frame": 51, "time": 2.125, "spoken": "How are you?", "duration": 1.375}]
+
+
+@pytest.mark.parametrize("data, message", [
+    (b"{}", "not a list of breath groups"), (b"[1]", "group 0 is not an object"),
+    (b'[{"text": "Hi.", "speech_start": "x", "speech_end": 1}]', "group 0: speech_start is not a finite number"),
+    (b"[{", "ada-breaths.json is not a take's NAME-breaths.json"), (b"\xff", "is not UTF-8"),
+])
+def test_a_bad_breaths_file_beside_the_frames_is_named(tmp_path, cli, data, message):
+    (tmp_path / "ada-frames.csv").write_text(frames_csv([Frame(0.0, "idle", 0.5, 0.1, 0.2, 1.5, 0.3, 0.0, 1)]))
+    (tmp_path / "ada-breaths.json").write_bytes(data)
+    result = cli("keys", str(tmp_path / "ada-frames.csv"))
+    assert (result.returncode, result.stdout) == (2, ""), result.stderr
+    assert result.stderr.startswith(f"breather: {tmp_path / 'ada-breaths.json'}") and message in result.stderr
 
 
 def test_json_and_csv_say_the_same(tmp_path):

@@ -2,7 +2,8 @@
 
 The input is a take recorded by ``breather record`` (JSON lines, ``breather.clients.record``) or
 the frames of a render or demo, ``NAME-frames.csv`` (``time,state,lung,...,frame,jaw,viseme,visemeNext,
-visemeBlend``, ``breather.offline.takefiles``; the character is NAME). Each character's frames become samples
+visemeBlend``, ``breather.offline.takefiles``; the character is NAME), whose breath groups come from
+``NAME-breaths.json`` beside it when it is there (none when it is not). Each character's frames become samples
 of its six values on a timeline, and each value is interpolated linearly onto the grid of `fps`
 frames a second; the state is held (the state of the last frame at or before the key).
 
@@ -18,9 +19,11 @@ The timeline of a recording is the time tags (``--clock tag``, the default): a f
 no tag counts at its arrival. ``--clock mirror`` takes the ``time`` each frame and event
 carries instead (seconds since the character started, on the server's clock), which is
 regular even where the frames came untagged. Key 0 is the first frame of the take (of any
-character); a character whose frames start later gets its first key at the first grid
-point inside its frames, and none past its last frame. The breath groups (``group``
-events) come along as markers, at the frame nearest their speech start.
+character); each character's first key is the grid point at or before its first frame, with
+that frame's values (so characters that start within a key of each other start on one key,
+and a later one a key before its first frame), and it has none past its last frame. The
+breath groups (``group`` events, or the groups of NAME-breaths.json) come along as markers,
+at the frame nearest their speech start.
 
 Output, ``--format json``::
 
@@ -218,6 +221,35 @@ def read_frames_csv(lines: list[str], name: str, path: str) -> dict[str, Track]:
     return {name: track}
 
 
+def read_breaths(path: Path) -> list[dict[str, Any]]:
+    """The groups (time, spoken, duration) of a take's ``NAME-breaths.json``; none when there is no
+    such file, KeysError when it is not one."""
+    from breather.sidecar.groups import spoken_text
+
+    try:
+        data = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return []
+    except OSError as error:
+        raise KeysError(f"cannot read {path}: {error.strerror or error}") from None
+    except UnicodeDecodeError as error:
+        raise KeysError(f"{path} is not UTF-8 (byte {error.start})") from None
+    try:
+        breaths = json.loads(data)
+        if not isinstance(breaths, list):
+            raise ValueError("not a list of breath groups")
+        groups = []
+        for k, group in enumerate(breaths):
+            if not isinstance(group, dict) or not isinstance(group.get("text"), str):
+                raise ValueError(f"group {k} is not an object with a text")
+            start = _number(group.get("speech_start"), f"group {k}: speech_start")
+            end = _number(group.get("speech_end"), f"group {k}: speech_end")
+            groups.append({"time": start, "spoken": spoken_text(group["text"]), "duration": end - start})
+    except ValueError as error:  # json.JSONDecodeError is one
+        raise KeysError(f"{path} is not a take's NAME-breaths.json: {error}") from None
+    return groups
+
+
 def read_take(path: Path, clock: str = "tag") -> dict[str, Track]:
     """The tracks of a recording (``.jsonl``, or any file whose first line is a JSON object)
     or of a frames CSV; KeysError when it is neither or holds no frames."""
@@ -241,6 +273,8 @@ def read_take(path: Path, clock: str = "tag") -> dict[str, Track]:
         stem = path.name.removesuffix(".csv")
         name = stem.removesuffix("-frames") if stem.endswith("-frames") and stem != "-frames" else stem
         tracks = read_frames_csv(lines, name, str(path))
+        if name != stem:
+            tracks[name].groups = read_breaths(path.with_name(f"{name}-breaths.json"))
     tracks = {name: track for name, track in tracks.items() if track.times}
     if not tracks:
         raise KeysError(f"{path} holds no frames")
@@ -256,7 +290,7 @@ def resample(track: Track, origin: float, fps: float) -> list[dict[str, Any]]:
     values = np.asarray(track.values, dtype=float)[order]
     states = [track.states[i] for i in order]
     # A tiny tolerance, so that a frame exactly on a grid point is not lost to rounding.
-    first = math.ceil((times[0] - origin) * fps - 1e-6)
+    first = math.floor((times[0] - origin) * fps + 1e-6)
     last = math.floor((times[-1] - origin) * fps + 1e-6)
     frames = np.arange(first, last + 1)
     grid = np.clip(origin + frames / fps, times[0], times[-1])
