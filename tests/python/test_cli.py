@@ -142,3 +142,42 @@ def test_batch_says_when_its_speakers_are_nobody(cli, tmp_path, monkeypatch):
     done = cli("batch", str(lines), "--out", str(tmp_path / "out"), "--no-plot")
     assert done.returncode == 0, done.stderr
     assert "names speakers, and no --speakers file" in done.stderr
+
+
+def readme_synopsis() -> dict[str, str]:
+    """The README's command synopsis ("## The command line"): each command's lines, joined."""
+    text = (Path(__file__).parents[2] / "README.md").read_text(encoding="utf-8")
+    block = text.split("## The command line", 1)[1].split("\n- ", 1)[0]
+    synopsis: dict[str, str] = {}
+    command = None
+    for line in block.splitlines():
+        words = line.split()
+        if words[:1] == [".venv/bin/breather"]:
+            command = words[1]
+            synopsis[command] = synopsis.get(command, "") + " " + line
+        elif words and command and line.startswith("     "):
+            synopsis[command] += " " + line
+    return synopsis
+
+
+def test_the_readme_synopsis_gives_every_command_and_option():
+    """Every subcommand of the parser and each of its options appear in the README's synopsis, so
+    that the two cannot drift apart."""
+    import argparse
+    import re
+
+    from breather.cli import build_parser
+
+    [commands] = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    synopsis = readme_synopsis()
+    missing = []
+    for name, parser in commands.choices.items():
+        if name not in synopsis:
+            missing.append(name)
+            continue
+        for action in parser._actions:
+            for option in action.option_strings:
+                if option.startswith("--") and option != "--help" and not re.search(
+                        re.escape(option) + r"(?![\w-])", synopsis[name]):
+                    missing.append(f"{name} {option}")
+    assert not missing, f"not in the README's synopsis: {', '.join(missing)}"
