@@ -219,7 +219,8 @@ def render(script: Script, name: str, out: Path, breath_sounds: Path | None = No
             path.write_bytes(turn.text.encode("utf-8"))
             turns.append(f"{turn.name}\t{path}\n")
         (work / "turns.tsv").write_text("".join(turns), encoding="utf-8")
-        (work / "cast.tsv").write_text("".join(c.cast_row(script.where(c.name)) for c in script.cast.values()), encoding="utf-8")
+        cast = "".join(c.cast_row(script.where(c.name)) for c in script.cast.values())
+        (work / "cast.tsv").write_text(cast, encoding="utf-8")
         port = takes.free_port()
         env = {"BREATHER_TURNS": str(work / "turns.tsv"), "BREATHER_CAST": str(work / "cast.tsv"),
                "BREATHER_SIDECAR_PORT": str(port), "BREATHER_BREATH_SOUNDS": str(breath_sounds or "")}
