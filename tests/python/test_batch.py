@@ -85,6 +85,12 @@ def test_a_file_that_is_not_a_table_is_refused(tmp_path):
     (tmp_path / "lines.csv").write_text("name,words\nx,y\n")
     with pytest.raises(batch.BatchError, match="must name the columns id and text"):
         batch.read_lines(tmp_path / "lines.csv")
+    (tmp_path / "lines.csv").write_text("id,text,seed,seed\na,Hi.,1,2\n")
+    with pytest.raises(batch.BatchError, match="lines.csv, line 1: the header names 'seed' twice"):
+        batch.read_lines(tmp_path / "lines.csv")
+    (tmp_path / "lines.csv").write_text('id,text\na,"Hi."\nb,"' + "x" * 140_000 + '"\n')
+    with pytest.raises(batch.BatchError, match="lines.csv, line 3: not CSV: field larger than field limit"):
+        batch.read_lines(tmp_path / "lines.csv")
     (tmp_path / "lines.jsonl").write_text('{"id": "a", "text": "Hi."}\n[1]\n')
     with pytest.raises(batch.BatchError, match="line 2: not a JSON object"):
         batch.read_lines(tmp_path / "lines.jsonl")
