@@ -20,6 +20,7 @@ from oscclient import OscClient, expect, group_reply
 from breather.protocol import MOUTH_CHANNELS, MOUTH_RATE, VISEMES, TextOk
 from breather.sidecar import mouth, piper_engine, piper_voices
 from breather.sidecar.cache import RenderCache, mouth_path
+from breather.sidecar.measure import measure
 from breather.sidecar.piper_phones import sentence_phones
 from breather.sidecar.tts import ESPEAK_ENGINE, SAMPLE_RATE, TTSWorker, VoiceSettings, espeak_phones
 from breather.sidecar.visemes import (
@@ -119,6 +120,12 @@ def test_outside_speech_the_mouth_is_silent_and_shut():
         assert (part[:, mouth.VISEME] == SIL).all() and (part[:, mouth.WEIGHT] == 0).all()
         assert np.abs(part[:, mouth.JAW_CHANNEL]).max() == 0
     assert (mouth.track([], 0.5) == 0).all()
+
+
+def test_a_track_of_one_shape_holds_it_without_a_blend():
+    track = mouth.track([(0.0, 0.5, "a")], 0.5)
+    assert (track[:, mouth.VISEME] == track[0, mouth.VISEME]).all() and track[0, mouth.VISEME] != SIL
+    assert (track[:, mouth.WEIGHT] == 0).all() and (track[:, mouth.JAW_CHANNEL] > 0).all()
 
 
 def test_lips_lead_and_blend_into_each_shape():
@@ -282,6 +289,19 @@ def test_espeak_gives_phones_and_its_mouth_fits_its_speech(tmp_path):
         unknown = {name for _, _, name in phones if not is_known(name)}
         assert not unknown, f"espeak-ng phonemes with no shape: {unknown}"
     check_figures("espeak-ng", said)
+
+
+@pytest.mark.tts
+@pytest.mark.parametrize("engine, voice", [(ESPEAK_ENGINE, "en"), (LAZY_ENGINE, JOE)])
+def test_a_worker_measures_what_it_wrote_as_the_sidecar_would(tmp_path, engine, voice):
+    worker = TTSWorker(engine, start_timeout=60)
+    try:
+        for i, text in enumerate(["Hello there.", "A longer sentence, with a comma and more words."]):
+            path = tmp_path / f"{i}.wav"
+            spoken = worker.speak(text, str(path), VoiceSettings(voice=voice), 60)
+            assert spoken.measurement == measure(path) and spoken.measurement.last_voiced > 0
+    finally:
+        worker.close()
 
 
 @pytest.mark.tts

@@ -17,6 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from breather.protocol import ErrorCode, RequestError
+from breather.sidecar import measure as measure_module
 from breather.sidecar.cache import RenderCache, default_cache_dir, render_key
 from breather.sidecar.measure import measure
 from breather.sidecar.speech import SpeechRenderer
@@ -47,6 +48,51 @@ def test_measure_of_silence_and_of_an_empty_file(tmp_path):
     for name in ("s.wav", "e.wav"):
         m = measure(tmp_path / name)
         assert m.speech_start == m.speech_end == 0.0
+
+
+@pytest.mark.parametrize("threshold_db", [-40.0, -20.0, -90.3, -6.02])
+def test_a_16_bit_file_is_measured_as_its_floats_would_be(tmp_path, threshold_db):
+    # The integer path and the float path find the same samples, at the threshold's edge too.
+    rng = np.random.default_rng(3)
+    edge = round(10 ** (threshold_db / 20) * 32768)
+    samples = np.zeros((5000, 2), np.int16)
+    samples[1000:4000] = rng.integers(-edge - 2, edge + 3, size=(3000, 2))
+    samples[700, 1], samples[4500, 0] = -32768, 32767
+    soundfile.write(str(tmp_path / "i.wav"), samples, 22050, subtype="PCM_16")
+    soundfile.write(str(tmp_path / "f.wav"), samples.astype(np.float32) / 32768, 22050, subtype="FLOAT")
+    assert soundfile.info(str(tmp_path / "f.wav")).subtype == "FLOAT"
+    as_int, as_float = measure(tmp_path / "i.wav", threshold_db), measure(tmp_path / "f.wav", threshold_db)
+    assert as_int == as_float
+    assert (as_int.first_voiced, as_int.last_voiced) == (700, 4500)
+    # Magnitudes rising to the edge and falling from it: a threshold one off moves first or last.
+    quiet = np.zeros((5000, 1), np.int16)
+    quiet[1000:1004, 0] = [edge - 2, -(edge - 1), edge, edge + 1]
+    quiet[3997:4001, 0] = [edge + 1, -edge, edge - 1, -(edge - 2)]
+    soundfile.write(str(tmp_path / "q.wav"), quiet, 22050, subtype="PCM_16")
+    soundfile.write(str(tmp_path / "qf.wav"), quiet.astype(np.float32) / 32768, 22050, subtype="FLOAT")
+    assert measure(tmp_path / "q.wav", threshold_db) == measure(tmp_path / "qf.wav", threshold_db)
+
+
+@pytest.mark.parametrize("channels", [1, 2])
+def test_a_worker_measures_a_16_bit_file_as_the_sidecar_would(tmp_path, channels):
+    # measure_wav (no numpy, for the TTS workers) against measure, at the threshold's edge and
+    # with voiced samples near both ends, in the middle only, and none.
+    edge = measure_module.voiced_int16()
+    cases = {"edges": [(3, edge), (4000, -edge), (2, edge - 1)], "middle": [(1500, edge + 5), (2600, -32768)],
+             "none": [(100, edge - 1), (200, -(edge - 1))], "first-and-last": [(0, 32767), (4999, -edge)]}
+    for name, voiced in cases.items():
+        samples = np.zeros((5000, channels), np.int16)
+        for at, value in voiced:
+            samples[at, channels - 1] = value
+        path = tmp_path / f"{name}-{channels}.wav"
+        soundfile.write(str(path), samples, 22050, subtype="PCM_16")
+        assert measure_module.measure_wav(path) == measure(path), name
+    soundfile.write(str(tmp_path / "empty.wav"), np.zeros((0, channels), np.int16), 22050, subtype="PCM_16")
+    assert measure_module.measure_wav(tmp_path / "empty.wav") == measure(tmp_path / "empty.wav")
+    soundfile.write(str(tmp_path / "float.wav"), np.zeros((10, channels), np.float32), 22050, subtype="FLOAT")
+    assert measure_module.measure_wav(tmp_path / "float.wav") is None
+    (tmp_path / "broken.wav").write_bytes(b"RIFF")
+    assert measure_module.measure_wav(tmp_path / "broken.wav") is None
 
 
 def test_cache_is_private_bounded_and_evicts_the_oldest(tmp_path):

@@ -148,6 +148,7 @@ class Message:
 
     ADDRESS: ClassVar[str] = ""
     FIELDS: ClassVar[tuple[tuple[str, str], ...]] = ()  # (wire name, OSC type), in wire order
+    ATTRIBUTES: ClassVar[tuple[str, ...]] = ()  # the fields' attribute names, in wire order
 
     @classmethod
     def signature(cls) -> str:
@@ -168,7 +169,7 @@ class Message:
         return cls.from_args(message.params)
 
     def args(self) -> tuple[Any, ...]:
-        return tuple(getattr(self, field.name) for field in dataclasses.fields(self))
+        return tuple(getattr(self, name) for name in self.ATTRIBUTES)
 
     def as_dict(self) -> dict[str, Any]:
         """The fields by their wire names."""
@@ -190,6 +191,7 @@ def osc_message(address: str) -> Callable[[type[M]], type[M]]:
         hints = get_type_hints(cls)
         cls.ADDRESS = address
         cls.FIELDS = tuple((wire_name(f.name), OSC_TYPES[hints[f.name]]) for f in dataclasses.fields(cls))
+        cls.ATTRIBUTES = tuple(f.name for f in dataclasses.fields(cls))
         return cls
     return register
 

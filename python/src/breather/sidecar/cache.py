@@ -26,6 +26,7 @@ import hashlib
 import json
 import logging
 import os
+import re
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -37,7 +38,7 @@ log = logging.getLogger("breather.cache")
 
 DEFAULT_MAX_BYTES = 512 * 1024 * 1024
 MOUTH_SUFFIX = ".mouth.wav"  # KEY.mouth.wav beside KEY.wav
-_HEX = frozenset("0123456789abcdef")
+_KEY = re.compile("[0-9a-f]{64}")  # a render key: a SHA-256 in lower-case hex
 
 
 def mouth_path(speech: Path) -> Path:
@@ -47,7 +48,7 @@ def mouth_path(speech: Path) -> Path:
 
 def _is_speech(name: str) -> bool:
     key, dot, ext = name.partition(".")
-    return ext == "wav" and len(key) == 64 and set(key) <= _HEX
+    return ext == "wav" and _KEY.fullmatch(key) is not None
 
 
 def default_cache_dir() -> Path:
@@ -77,7 +78,7 @@ class RenderCache:
         self._total = sum(size for _, _, size in self._entries())
 
     def path_for(self, key: str) -> Path:
-        if len(key) != 64 or any(c not in "0123456789abcdef" for c in key):
+        if not _KEY.fullmatch(key):
             raise ValueError(f"not a render key: {key!r}")
         path = self.directory / f"{key}.wav"
         assert path.parent == self.directory  # every path handed out lies inside the cache

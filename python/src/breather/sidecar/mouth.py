@@ -31,6 +31,7 @@ Without phones there is no track (``speech`` then gives no mouth file).
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -161,11 +162,16 @@ def track(phones: Sequence[Phone], duration: float) -> np.ndarray:
     following = np.array([v for _, _, v in found[1:]] + [found[-1][2]], dtype=np.float32)
     out[:, VISEME] = current[index]
     out[:, NEXT] = following[index]
+    # The ramps never overlap (each takes at most RAMP_SHARE of the shapes on either side of its
+    # change, past its lead): a sample lies in the last ramp that starts at or before it, or in none.
     weight = np.zeros(n)
-    for a, b in ramps:
-        i, j = np.searchsorted(t, a), np.searchsorted(t, b)
-        x = (t[i:j] - a) / (b - a)
-        weight[i:j] = x * x * (3 - 2 * x)
+    if ramps:
+        starts, ends = np.array([a for a, _ in ramps]), np.array([b for _, b in ramps])
+        ramp = np.searchsorted(starts, t, side="right") - 1
+        inside = np.flatnonzero((ramp >= 0) & (t < ends[np.maximum(ramp, 0)]))
+        a, b = starts[ramp[inside]], ends[ramp[inside]]
+        x = (t[inside] - a) / (b - a)
+        weight[inside] = x * x * (3 - 2 * x)
     out[:, WEIGHT] = weight
     out[:, JAW_CHANNEL] = np.interp(t, *_jaw_knots(found, ramps))
     return out
@@ -193,4 +199,9 @@ def _jaw_knots(found: Sequence[tuple[float, float, int]],
 
 def write(path: str | Path, data: np.ndarray) -> None:
     """The track as a float WAV of CHANNELS channels at MOUTH_RATE."""
-    soundfile.write(str(path), data, MOUTH_RATE, subtype="FLOAT", format="WAV")
+    # Made in memory and written at once: libsndfile syncs a file it closes to the disk, which
+    # a cache (whose files are checked as they are read) does not need, and which takes longer
+    # than the rest of the group's work on the track.
+    made = io.BytesIO()
+    soundfile.write(made, data, MOUTH_RATE, subtype="FLOAT", format="WAV")
+    Path(path).write_bytes(made.getbuffer())

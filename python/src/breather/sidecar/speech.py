@@ -129,8 +129,8 @@ class SpeechRenderer:
             temp = self.cache.temp_path_for(key)
             mouth_temp = self.cache.mouth_temp_path_for(key)
             try:
-                phones = self.pool.render(spoken, str(temp), settings)
-                m = measure(temp)
+                phones, measured = self.pool.speak(spoken, str(temp), settings)
+                m = measured or measure(temp)
                 if phones is not None:
                     # Here, not at the top: numpy is not loaded until a render needs it (test_takes).
                     from breather.sidecar import mouth

@@ -120,11 +120,6 @@ class Inbox:
         return data
 
 
-def _utf8_length(char: str) -> int:
-    code = ord(char)
-    return 1 if code < 0x80 else 2 if code < 0x800 else 3 if code < 0x10000 else 4
-
-
 def _size_of(value: Any, shared: object) -> int:
     """Bytes an index's attribute takes, its elements included; ``shared`` is counted elsewhere."""
     if value is shared:
@@ -194,15 +189,13 @@ class HeldText:
         if byte_offset == self.length:
             return len(self.text)
         block = bisect.bisect_right(self._checkpoints, byte_offset) - 1
-        position = self._checkpoints[block]
         first = block * CHECKPOINT_CHARS
-        for i, char in enumerate(self.text[first:first + CHECKPOINT_CHARS]):
-            if position == byte_offset:
-                return first + i
-            position += _utf8_length(char)
-            if position > byte_offset:
-                break
-        raise RequestError(ErrorCode.BAD_OFFSET, f"byte offset {byte_offset} falls inside a character")
+        encoded = self.text[first:first + CHECKPOINT_CHARS].encode("utf-8")
+        try:
+            # The bytes before the offset decode whole only if it falls between two characters.
+            return first + len(encoded[:byte_offset - self._checkpoints[block]].decode("utf-8"))
+        except UnicodeDecodeError:
+            raise RequestError(ErrorCode.BAD_OFFSET, f"byte offset {byte_offset} falls inside a character") from None
 
     def group_at(self, byte_offset: int, length_utterance: float, urgency_limit: float,
                  markers: tuple[str, ...], lang: str, style: str = DEFAULT_STYLE) -> tuple[BreathGroup, int, int]:

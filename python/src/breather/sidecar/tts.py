@@ -42,9 +42,10 @@ import time
 import wave
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from breather.protocol import DEFAULT_RATE, SECONDS_PER_SYLLABLE
+from breather.sidecar.measure import Measurement, measure_wav
 
 # espeak-ng alone; what DEFAULT_ENGINE was before Piper (its renders' cache keys still name it).
 ESPEAK_ENGINE = "breather.sidecar.tts:Pyttsx3Engine"
@@ -75,6 +76,15 @@ _CONTEXT = multiprocessing.get_context("spawn")
 # What an engine's render gives back: (start s, end s, IPA phoneme), from the start of its file.
 Phone = tuple[float, float, str]
 Phones = list[Phone]
+
+
+class Spoken(NamedTuple):
+    """What a worker gives back for a render: the engine's phones (None if it gave none) and the
+    measurement of the file, taken in the worker that wrote it (``measure.measure_wav``), so that
+    the sidecar's own process need not read the file again; None when only ``measure`` reads it."""
+
+    phones: Phones | None
+    measurement: Measurement | None
 
 
 class TTSError(Exception):
@@ -458,7 +468,7 @@ def _worker_main(conn: multiprocessing.connection.Connection, engine_spec: str) 
                 phones = engine.render(text, path, rate, volume, voice, seed=seed)
             else:
                 phones = engine.render(text, path, rate, volume, voice)
-            conn.send(("ok", _checked_phones(phones)))
+            conn.send(("ok", Spoken(_checked_phones(phones), measure_wav(path))))
         except Exception as error:  # noqa: BLE001
             conn.send(("error", f"TTS failed: {error}"))
 
@@ -495,6 +505,11 @@ class TTSWorker:
         self.voices = payload
 
     def render(self, text: str, path: str, settings: VoiceSettings, timeout: float) -> Phones | None:
+        """Render into ``path``; the engine's phones (None if it gave none)."""
+        return self.speak(text, path, settings, timeout).phones
+
+    def speak(self, text: str, path: str, settings: VoiceSettings, timeout: float) -> Spoken:
+        """Render into ``path``; the phones and the file's measurement."""
         try:
             self._conn.send((text, path, settings.rate, settings.volume, settings.voice, settings.seed))
             if not self._conn.poll(timeout):
@@ -504,7 +519,8 @@ class TTSWorker:
             raise TTSError("the TTS engine's process died") from None
         if status != "ok":
             raise TTSRequestError(message)
-        return _checked_phones(message)  # the phones, or None
+        phones, measurement = message
+        return Spoken(_checked_phones(phones), measurement if isinstance(measurement, Measurement) else None)
 
     def close(self) -> None:
         with contextlib.suppress(OSError):
@@ -562,6 +578,10 @@ class TTSPool:
 
     def render(self, text: str, path: str, settings: VoiceSettings) -> Phones | None:
         """Render into ``path``; the phones the engine gave (None if it gave none)."""
+        return self.speak(text, path, settings).phones
+
+    def speak(self, text: str, path: str, settings: VoiceSettings) -> Spoken:
+        """Render into ``path``; the phones and the file's measurement (``Spoken``)."""
         if self._closed:
             raise TTSError("the TTS pool is closed")
         try:
@@ -573,7 +593,7 @@ class TTSPool:
             self._replace_slot()
             raise TTSError(self.start_error or "the TTS engine is not available")
         try:
-            phones = worker.render(text, path, settings, self.timeout)
+            spoken = worker.speak(text, path, settings, self.timeout)
         except TTSRequestError:
             self._idle.put(worker)  # the engine is fine; the request was not
             raise
@@ -582,7 +602,7 @@ class TTSPool:
             self._replace_slot()
             raise
         self._idle.put(worker)
-        return phones
+        return spoken
 
     def close(self) -> None:
         self._closed = True

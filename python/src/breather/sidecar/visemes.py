@@ -19,6 +19,7 @@ lip closures not at all.
 from __future__ import annotations
 
 import unicodedata
+from functools import lru_cache
 
 from breather.protocol import VISEMES
 
@@ -77,6 +78,8 @@ def _letters(phoneme: str) -> str:
     return "".join(letters)
 
 
+# A language has a few dozen phonemes, and every group asks again for the same ones.
+@lru_cache(maxsize=4096)
 def visemes_of(phoneme: str) -> tuple[int, ...]:
     """The shapes of a phoneme, in order, at least one (see the module's words)."""
     letters = _letters(phoneme)
