@@ -1,16 +1,19 @@
 """Benchmark: the speed of offline renders, TTS included, as multiples of real time.
 
-Renders a text of about 1 minute and one of about 20 minutes of speech
-(benchtext.long_text), each into a fresh render cache so that every group is spoken by
-espeak-ng anew, with the plot and with --no-plot. Goals: at least 60x real time on the
-1-minute text and 300x on the 20-minute one. Beside each figure go the peak memory of the
+Renders a text of about 1 minute and one of about 20 minutes of speech (benchtext.long_text),
+each into a fresh render cache so that every group is spoken by espeak-ng anew, with the plot
+and with --no-plot. Goals (issue 23): with the plot, at least 150x on the 20-minute text, and
+within 1.3x of the --no-plot wall time on both. Beside each figure go the peak memory of the
 render's process tree (sum of RSS) and three limits that this machine sets, each the audio's
 length over a time: espeak-ng's (the sum of its synthesis time for the text's breath groups,
-timed one after another in this process, divided by the cores), scsynth's (the CPU time of
-the NRT render, which runs on one core whatever the cores) and that of all the render's work
-(the CPU time of every process of the render, divided by the cores); the CPU times are
-sampled every 0.05 s (benchtext).
-Run: .venv/bin/python tests/bench_render.py [MINUTES ...]
+timed one after another in this process, divided by the cores), scsynth's (the CPU time of the
+NRT render, which runs on one core whatever the cores) and that of all the render's work (the
+CPU time of every process of the render, divided by the cores); the CPU times are sampled every
+0.05 s (benchtext). Each figure is also given as its share of the limit of all the work, and the
+plot's cost as the wall time with it over the wall time without it. Then the same text with the
+shipped Piper voice (--no-plot), against Piper alone on the same groups in this process (the
+limit a Piper render has), with its peak memory.
+Run: .venv/bin/python tests/bench_render.py [MINUTES ...] [--espeak-only]
 
 Measured 2026-12-15 on 2 cores of a machine whose speed drifted by up to 1.4x within minutes,
 with the offline take's sclang starting without the server's SynthDefs, the character built
@@ -34,6 +37,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import soundfile
 from benchtext import long_text, run_measured
@@ -46,20 +50,34 @@ BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "b
 # within PLOT_GOAL of --no-plot's.
 GOALS = {20.0: 150.0}
 PLOT_GOAL = 1.3
+# Issue 21: with the shipped Piper voice, at least this share of Piper's own throughput on the
+# same groups, in at most this much memory (the render's process tree).
+PIPER_VOICE = "piper:en_US-joe-medium"
+PIPER_GOAL = 0.8
+PIPER_MEMORY_GOAL = 500
 
 
 def cores() -> int:
     return len(os.sched_getaffinity(0))
 
 
-def espeak_seconds(source: Path) -> float:
-    """espeak-ng's synthesis time for every breath group of the text (as `breather parse` places
-    them with the default budget), one after another, through Breather's own engine."""
-    from breather.sidecar.tts import Pyttsx3Engine
-
+def synthesis_seconds(source: Path, voice: str = "") -> float:
+    """The synthesis time of every breath group of the text (as `breather parse` places them with
+    the default budget), one after another in this process, through Breather's own engine for
+    `voice`: espeak-ng's for "", Piper's (loaded first, untimed; its session on all of
+    piper_engine.THREADS) for a piper: id."""
     groups = json.loads(subprocess.run([BREATHER, "parse", "--json", str(source)], capture_output=True, text=True,
                                        check=True).stdout)
-    engine = Pyttsx3Engine()
+    engine: Any
+    if voice:
+        from breather.sidecar.piper_engine import PiperEngine
+
+        engine = PiperEngine()
+        engine.load(voice)
+    else:
+        from breather.sidecar.tts import Pyttsx3Engine
+
+        engine = Pyttsx3Engine()
     total = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         for i, group in enumerate(groups):
@@ -67,20 +85,37 @@ def espeak_seconds(source: Path) -> float:
             if not spoken.strip():
                 continue
             started = time.perf_counter()
-            engine.render(spoken, str(Path(tmp) / f"{i}.wav"), DEFAULT_RATE, 1.0, "")
+            engine.render(spoken, str(Path(tmp) / f"{i}.wav"), DEFAULT_RATE, 1.0, voice)
             total += time.perf_counter() - started
     return total
 
 
+def render_piper(source: Path, tmp: Path, length: float) -> None:
+    """A render with the shipped Piper voice (--no-plot), against Piper alone on the same groups."""
+    alone = synthesis_seconds(source, PIPER_VOICE)
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp / "cache-piper")}
+    out = tmp / "out-piper"
+    run = run_measured([BREATHER, "render", str(source), "--out", str(out), "--quiet", "--no-plot",
+                        "--voice", PIPER_VOICE], env)
+    if run.result.returncode != 0:
+        raise SystemExit(f"render failed: {run.result.stderr}")
+    audio = soundfile.info(str(out / "take.wav")).duration
+    speed, limit = audio / run.wall, audio / alone
+    print(f"{length:g} min text, {PIPER_VOICE}, cold cache --no-plot: {run.wall:.2f} s wall -> {speed:.1f}x real "
+          f"time, {speed / limit:.2f} of Piper's own throughput (goal >= {PIPER_GOAL:g}; Piper alone on its groups: "
+          f"{alone:.1f} s, {limit:.1f}x); peak RSS {run.rss_kb / 1024:.0f} MiB (goal <= {PIPER_MEMORY_GOAL} MiB)",
+          flush=True)
+
+
 def main() -> None:
-    minutes = [float(a) for a in sys.argv[1:]] or [1.0, 20.0]
+    minutes = [float(a) for a in sys.argv[1:] if not a.startswith("--")] or [1.0, 20.0]
     print(f"cores: {cores()}")
     for length in minutes:
         with tempfile.TemporaryDirectory() as tmp:
             source = Path(tmp) / "take.txt"
             text = long_text(length)
             source.write_text(text)
-            limit_cpu = espeak_seconds(source)
+            limit_cpu = synthesis_seconds(source)
             walls = []
             for extra in ([], ["--no-plot"]):
                 cache = Path(tmp) / f"cache{len(extra)}"
@@ -104,6 +139,8 @@ def main() -> None:
                       f"peak RSS {run.rss_kb / 1024:.0f} MiB", flush=True)
             print(f"{length:g} min: the plot's wall time over --no-plot's {walls[0] / walls[1]:.2f} "
                   f"(goal <= {PLOT_GOAL:g})", flush=True)
+            if "--espeak-only" not in sys.argv:
+                render_piper(source, Path(tmp), length)
 
 
 if __name__ == "__main__":

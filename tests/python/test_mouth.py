@@ -383,6 +383,7 @@ def test_piper_sound_is_byte_identical_with_its_durations_output(tmp_path, monke
     plain_engine = None
     with monkeypatch.context() as patched:
         patched.setattr(piper_engine, "add_durations_output", lambda model: False)
+        patched.setenv("XDG_CACHE_HOME", str(tmp_path / "plain"))  # its graph kept apart from the others
         plain_engine = piper_engine.PiperEngine()
         assert plain_engine.render(text, str(tmp_path / "plain.wav"), 175.0, 1.0, JOE, 7) is None
     assert piper_engine.PiperEngine().render(text, str(tmp_path / "phones.wav"), 175.0, 1.0, JOE, 7)

@@ -6,6 +6,7 @@ with the shipped voice (en_US-joe-medium) in real TTS worker processes.
 
 import hashlib
 import json
+import os
 import shutil
 import wave
 from pathlib import Path
@@ -16,7 +17,7 @@ import onnxruntime
 import pytest
 from onnx import TensorProto, helper
 
-from breather.sidecar import piper_voices
+from breather.sidecar import piper_engine, piper_voices
 from breather.sidecar.cache import RenderCache, render_key
 from breather.sidecar.piper_engine import NOISE_COUNT, NOISE_INPUT, load_voice, rewrite_noise, session_options
 from breather.sidecar.speech import RENDER_FORMAT, SpeechRenderer
@@ -192,6 +193,46 @@ def test_the_noise_seed_depends_on_every_part_of_the_group():
 
 
 # --- real synthesis in TTS workers --------------------------------------------------------
+# --- the rewritten graph, kept -----------------------------------------------------------
+@pytest.mark.tts
+def test_the_rewritten_graph_is_kept_and_loaded_from_its_file_and_sounds_the_same(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    model = user_voice(tmp_path / "voices")
+    kept = piper_engine.rewritten_path(model)
+    assert tmp_path / "cache" in kept.parents and not kept.exists()
+    first = load_voice(model)
+    assert kept.is_file() and first.has_durations and len(first.noise_inputs) == 2
+    monkeypatch.setattr(onnx, "load", lambda *_: pytest.fail("a kept graph is not parsed again"))
+    again = load_voice(model)
+    assert (again.has_durations, again.noise_inputs, again.capacities) == (
+        first.has_durations, first.noise_inputs, first.capacities)
+    monkeypatch.undo()
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    # The same sound as from a graph rewritten in memory, with no folder to keep it in.
+    sounds = []
+    for cache in (tmp_path / "cache", tmp_path / "blocked"):
+        if cache.name == "blocked":
+            cache.write_text("")  # a file where the folder would be
+        monkeypatch.setenv("XDG_CACHE_HOME", str(cache))
+        path = tmp_path / f"{cache.name}.wav"
+        piper_engine.PiperEngine().render(TEXT, str(path), 175.0, 1.0, f"piper:{model}", 5)
+        sounds.append(sha(path))
+    assert sounds[0] == sounds[1]
+
+
+@pytest.mark.tts
+def test_a_changed_voice_file_gets_its_graph_made_anew_and_the_old_one_removed(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    model = user_voice(tmp_path / "voices")
+    load_voice(model)
+    before = piper_engine.rewritten_path(model)
+    os.utime(model, ns=(model.stat().st_atime_ns, model.stat().st_mtime_ns + 10**9))
+    after = piper_engine.rewritten_path(model)
+    assert after != before and after.parent == before.parent
+    load_voice(model)
+    assert sorted(after.parent.iterdir()) == [after]
+
+
 @pytest.fixture(scope="module")
 def voices_folder(tmp_path_factory):
     """A voices folder holding a user's voice, named for the workers started below."""

@@ -28,6 +28,13 @@ name), so each run gives the frames of every id, which sum to the sentence's fra
 with no such node (a voice that is not VITS-like) is not refused: it speaks, and its renders
 have no phones (so no mouth track), with a warning at load.
 
+**The rewritten graph is kept** in the user's cache folder (``rewritten_path``: named by the
+voice file's path, tagged by its size and time, its config's, ``REWRITE_VERSION`` and onnx's
+version), and a worker loads its session from that file: the model is parsed and rewritten only
+the first time, and a loading worker never holds the model, its rewritten bytes and the session
+at once (measured: a worker's peak 161 MB loading from the kept file, 327 MB rewriting, which
+kept a Piper render's processes over 500 MB).
+
 **Two threads.** onnxruntime takes every core by default; a session runs on ``THREADS``
 threads, niced with its worker (``tts.WORKER_NICENESS``), so that the audio server is served
 first whatever the workers do.
@@ -38,8 +45,11 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import gc
+import hashlib
+import json
 import logging
 import math
+import os
 import wave
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +58,7 @@ from typing import Any
 import numpy as np
 import onnx
 import onnxruntime
+import platformdirs
 from onnx import TensorProto, helper
 from piper import PiperVoice, SynthesisConfig
 from piper.config import PiperConfig
@@ -61,6 +72,9 @@ from breather.sidecar.tts import SAMPLE_BYTES, Phones, TTSError, TTSRequestError
 log = logging.getLogger("breather.piper")
 
 REQUIRED_INPUTS = ("input", "input_lengths", "scales")
+# What rewrite_noise and add_durations_output make of a graph: part of the kept graph's name, so
+# that a change to them makes every voice's graph anew.
+REWRITE_VERSION = 1
 NOISE_INPUT = "breather_noise_{}"
 NOISE_COUNT = "breather_noise_{}_count"
 DURATIONS_OUTPUT = "breather_durations"  # the frames of each phoneme id (add_durations_output)
@@ -232,22 +246,18 @@ def load_voice(model_path: Path) -> SeededVoice:
     except (KeyError, TypeError, ValueError) as error:
         raise TTSRequestError(f"Piper voice config {piper_voices.config_path(model_path)} is not a Piper "
                               f"config: {_one_line(error)}") from None
+    graph = _rewritten_graph(model_path)
     try:
-        model = onnx.load(str(model_path))
-    except Exception as error:  # noqa: BLE001 - protobuf's and onnx's errors vary: all mean the same
-        raise TTSRequestError(f"Piper voice {model_path} is not an ONNX model: {_one_line(error)}") from None
-    inputs = [i.name for i in model.graph.input]
-    missing = [name for name in REQUIRED_INPUTS if name not in inputs]
-    if missing:
-        raise TTSRequestError(f"Piper voice {model_path}: its graph has no input {', '.join(missing)} "
-                              f"(it has {', '.join(inputs) or 'none'}): not a Piper voice")
-    try:
-        noises = rewrite_noise(model)
-        durations = add_durations_output(model)
-        session = onnxruntime.InferenceSession(model.SerializeToString(), sess_options=session_options(),
+        session = onnxruntime.InferenceSession(graph, sess_options=session_options(),
                                                providers=["CPUExecutionProvider"])
     except Exception as error:  # noqa: BLE001 - onnxruntime's errors have no common base
+        if isinstance(graph, str):
+            with contextlib.suppress(OSError):
+                os.remove(graph)  # a graph that cannot run is not kept
         raise TTSRequestError(f"Piper voice {model_path}: its graph cannot run: {_one_line(error)}") from None
+    inputs = {i.name for i in session.get_inputs()}
+    noises = next(k for k in range(len(inputs) + 1) if NOISE_INPUT.format(k) not in inputs)
+    durations = DURATIONS_OUTPUT in {o.name for o in session.get_outputs()}
     voice = SeededVoice(session=session, config=piper_config, has_durations=durations)
     if not durations:
         log.warning("Piper voice %s: its graph has no phoneme durations (no Ceil node read by CumSum): "
@@ -259,9 +269,61 @@ def load_voice(model_path: Path) -> SeededVoice:
     except Exception as error:  # noqa: BLE001
         raise TTSRequestError(f"Piper voice {model_path}: a test sentence failed: {_one_line(error)}") from None
     voice.capacities = tuple(n.capacity(piper_config.sample_rate, piper_config.hop_length) for n in voice.noise_inputs)
+    return voice
+
+
+def rewritten_path(model_path: Path) -> Path:
+    """Where the rewritten graph of a voice file is kept: named by the file's path, and tagged by
+    what the graph is made from (its size and time, its config's, REWRITE_VERSION, onnx's version)."""
+    stats = [model_path.stat(), piper_voices.config_path(model_path).stat()]
+    made_from = [REWRITE_VERSION, onnx.__version__, *[[s.st_size, s.st_mtime_ns] for s in stats]]
+    place = hashlib.sha256(str(model_path.resolve()).encode()).hexdigest()[:16]
+    tag = hashlib.sha256(json.dumps(made_from).encode()).hexdigest()[:16]
+    return Path(platformdirs.user_cache_dir("breather")) / "piper-graphs" / f"{place}-{tag}.onnx"
+
+
+def _rewritten_graph(model_path: Path) -> str | bytes:
+    """The voice's graph as Breather runs it (rewrite_noise, add_durations_output): the path of the
+    kept file, made now if it is not there; the graph itself when it cannot be kept."""
+    try:
+        kept = rewritten_path(model_path)
+        if kept.is_file():
+            return str(kept)
+    except OSError as error:
+        raise TTSRequestError(f"Piper voice {model_path} cannot be read: {error.strerror or error}") from None
+    try:
+        model = onnx.load(str(model_path))
+    except Exception as error:  # noqa: BLE001 - protobuf's and onnx's errors vary: all mean the same
+        raise TTSRequestError(f"Piper voice {model_path} is not an ONNX model: {_one_line(error)}") from None
+    inputs = [i.name for i in model.graph.input]
+    missing = [name for name in REQUIRED_INPUTS if name not in inputs]
+    if missing:
+        raise TTSRequestError(f"Piper voice {model_path}: its graph has no input {', '.join(missing)} "
+                              f"(it has {', '.join(inputs) or 'none'}): not a Piper voice")
+    try:
+        rewrite_noise(model)
+        add_durations_output(model)
+    except Exception as error:  # noqa: BLE001 - onnx's errors have no common base
+        raise TTSRequestError(f"Piper voice {model_path}: its graph cannot run: {_one_line(error)}") from None
+    graph: str | bytes
+    try:
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        for older in kept.parent.glob(f"{kept.name.split('-')[0]}-*.onnx"):
+            if older != kept:
+                older.unlink(missing_ok=True)  # made from an earlier state of the same file
+        temporary = kept.with_name(f".{kept.name}.{os.getpid()}.tmp")
+        onnx.save(model, str(temporary))
+        os.replace(temporary, kept)
+        graph = str(kept)
+    except OSError as error:
+        log.warning("cannot keep the rewritten graph of %s in %s (%s): it is rewritten at every load",
+                    model_path, kept.parent, error.strerror or error)
+        with contextlib.suppress(OSError, UnboundLocalError):
+            os.remove(temporary)
+        graph = model.SerializeToString()
     del model
     _give_back_memory()
-    return voice
+    return graph
 
 
 def _give_back_memory() -> None:
