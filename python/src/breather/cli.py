@@ -5,7 +5,9 @@ service, takes (offline renders, batches of them, and the real-time demo), and t
 Each sub-command prints its result on stdout. Bad input (a missing or unreadable file,
 text that is not UTF-8, a budget that is not a positive number...) gets one line on
 stderr, nothing on stdout, and exit status 2; other failures one line and status 1;
-Ctrl-C one line and status 130.
+Ctrl-C one line and status 130. The takes (``render``, ``batch``, ``demo``) stop on SIGTERM
+and SIGHUP as on Ctrl-C, every process they started ended and their work folders removed:
+one line and status 128 + the signal's number (``stopping``).
 
 Each sub-command's parser names its handler (``set_defaults(run=...)``); the argument types
 are in ``argtypes``, and ``serve`` hands over to ``service.run``.
@@ -27,7 +29,7 @@ from typing import NoReturn
 # render's own process and its sidecar hold none of it while sclang compiles its class library.
 from breather import __version__, argtypes
 from breather.clients import keys as keyframes
-from breather.offline import batch, progress, takes
+from breather.offline import batch, progress, stopping, takes
 from breather.offline.plotting import PLOT_MISSING, can_plot
 from breather.protocol import (
     DEFAULT_LENGTH_UTTERANCE,
@@ -680,17 +682,28 @@ def _default_passage() -> Path:
         raise UsageError(f"{error}; or give --text or --text-file", error.status) from None
 
 
+# The commands that make takes through sclang: SIGTERM and SIGHUP stop them as Ctrl-C does.
+_TAKES = (_run_render, _run_batch, _run_demo)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="breather: %(message)s")
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-        output = args.run(args)
+        if args.run in _TAKES:
+            with stopping.handle_signals():
+                output = args.run(args)
+        else:
+            output = args.run(args)
     except UsageError as error:
         print(f"breather: {error}", file=sys.stderr)
         return error.status
     except KeyboardInterrupt:
         print("breather: interrupted", file=sys.stderr)
         return INTERRUPTED
+    except stopping.Stopped as stopped:
+        print(f"breather: {stopped}", file=sys.stderr)
+        return 128 + stopped.signum
     sys.stdout.write(output)
     return 0

@@ -4,6 +4,8 @@
 // into $BREATHER_WORK. Times are seconds from the start of the recording.
 (
 var fail = { |message| "BREATHER-ERROR 1 %".format(message).postln; 1.exit; nil.alwaysYield };  // waits for the exit
+// Ends this sclang when `breather` stops the take or is gone (BreatherParentWatch).
+BreatherParentWatch.fromEnvironment;
 Routine {
 	var work = "BREATHER_WORK".getenv, text = File.readAllString("BREATHER_TEXT_FILE".getenv);
 	var port = "BREATHER_SERVER_PORT".getenv.asInteger, sidecarPort = "BREATHER_SIDECAR_PORT".getenv.asInteger;

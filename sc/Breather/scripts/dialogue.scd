@@ -12,6 +12,8 @@
 var fail = { |message, code = 2| "BREATHER-ERROR % %".format(code, message).postln; code.exit; nil.alwaysYield };
 var rows = { |path| File.readAllString(path).split($\n).reject(_.isEmpty).collect { |line| line.split($\t) } };
 var clean = { |error| error.errorString.replace("ERROR: ", "") };
+// Ends this sclang when `breather` stops the take or is gone (BreatherParentWatch).
+BreatherParentWatch.fromEnvironment;
 Routine {
 	var port = "BREATHER_SIDECAR_PORT".getenv !? (_.asInteger);
 	var cast = Dictionary.new, turns, sounds, dialogue, why, failed;

@@ -11,6 +11,8 @@
 // `exit` lets the Routine run on until sclang has shut down: it waits here, so that nothing
 // after a failure starts (a render would launch a scsynth that sclang leaves behind).
 var fail = { |message, code = 2| "BREATHER-ERROR % %".format(code, message).postln; code.exit; nil.alwaysYield };
+// Ends this sclang when `breather` stops the take or is gone (BreatherParentWatch).
+BreatherParentWatch.fromEnvironment;
 Routine {
 	var jobs = File.readAllString("BREATHER_JOBS".getenv).split($\n).reject(_.isEmpty).collect { |line| line.split($\t) };
 	var preset = ("BREATHER_PRESET".getenv ? "neutral"), settings = ("BREATHER_SET".getenv ? "");

@@ -51,7 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from breather import __version__
-from breather.offline import takes
+from breather.offline import stopping, takes
 from breather.offline.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
 from breather.sidecar import tts
@@ -262,7 +262,30 @@ def _render_lines(lines: list[Line], out: Path, plot: bool) -> None:
     """One sclang session for lines of the same settings (the default renderer)."""
     first = lines[0]
     takes.render([(line.id, line.text) for line in lines], out, first.preset, first.settings, style=first.style,
-                 seed=first.seed, voice=first.voice, plot=plot)
+                 seed=first.seed, voice=first.voice, plot=plot, tags=[_tag(line, plot) for line in lines])
+
+
+def _tag(line: Line, plot: bool) -> str:
+    """What a line's take is known by in a render's work folder (takes.finished_takes)."""
+    return f"{line.id} {line.digest(plot)}"
+
+
+def _reuse_finished(todo: list[Line], out: Path, plot: bool) -> list[Line]:
+    """The lines of `todo` whose takes a killed batch had finished (in the work folders it left
+    in `out`), their files made from them as that batch would have. The takes are the same,
+    byte for byte: rendered in the session they were cut into, after the same lines."""
+    found = takes.finished_takes(out)
+    reused = []
+    for line in todo:
+        folder = found.get(_tag(line, plot))
+        if folder is None:
+            continue
+        try:
+            takes.finish_take(folder, line.id, out, plot, line.voice)
+        except takes.TakeError:
+            continue  # rendered again
+        reused.append(line)
+    return reused
 
 
 def render_isolated(lines: list[Line], out: Path, plot: bool, renderer: Renderer = _render_lines) -> dict[str, str]:
@@ -362,15 +385,33 @@ def run(lines: list[Line], out: Path, workers: int = 1, plot: bool = True, progr
     by_id = {line.id: line for line in todo}
     with guard:
         write_index()
+    reused = _reuse_finished(todo, out, plot)
+    for line in reused:
+        finished(line)
+    takes.remove_stale_work_folders(out)
+    rendering = [line for line in todo if line.id not in {done.id for done in reused}]
     if scheduler is None:
-        with ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="breather-batch") as pool:
-            for future in [pool.submit(render_here, chunk) for chunk in _chunks(todo)]:
-                future.result()
+        _run_here(render_here, list(_chunks(rendering)), workers)
     else:
-        _run_on_dask(scheduler, todo, out, plot, by_id, finished)
+        _run_on_dask(scheduler, rendering, out, plot, by_id, finished)
     failed = sum(1 for r in rows.values() if r["status"] == "error")
     return Summary(len(lines), len(todo) - sum(1 for line in todo if rows[line.id]["status"] == "error"),
                    skipped, failed)
+
+
+def _run_here(render_here: Callable[[list[Line]], None], chunks: list[list[Line]], workers: int) -> None:
+    """The sessions on `workers` threads. Stopped (a signal) or interrupted, the sessions that
+    have not begun never do, and those running are stopped and waited for (stopping)."""
+    pool = ThreadPoolExecutor(max_workers=max(1, workers), thread_name_prefix="breather-batch")
+    try:
+        for future in [pool.submit(render_here, chunk) for chunk in chunks]:
+            future.result()
+    except BaseException as why:
+        with stopping.stopping_all(why):
+            pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True)
 
 
 def _run_on_dask(scheduler: str, todo: list[Line], out: Path, plot: bool, by_id: dict[str, Line],

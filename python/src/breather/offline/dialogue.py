@@ -193,7 +193,7 @@ def render(script: Script, name: str, out: Path, breath_sounds: Path | None = No
     if plot and not can_plot():
         raise takes.TakeError(PLOT_MISSING)
     takes.find_sc_dir()
-    with takes.work_folder(out, ".breather-dialogue-") as work:
+    with takes.work_folder(out, "dialogue") as work:
         turns = []
         for i, turn in enumerate(script.turns):
             path = work / f"turn-{i}.txt"
@@ -235,7 +235,7 @@ def _finish(work: Path, script: Script, name: str, plot: bool) -> list[Path]:
     for c, stem in zip(names, stems, strict=True):
         folder = work / c
         audio = takefiles.Sound(path=stem, channels=2)
-        frames = takefiles.FramesFile(folder / "frames", audio.seconds, takefiles.frame_rate(folder / "info.tsv"))
+        frames = takefiles.FramesFile(folder / "frames", audio.seconds, takefiles.frame_rate(folder / takes.INFO_FILE))
         groups = takefiles.breaths(script.text_of(c), takefiles.read_timeline(folder / "timeline.tsv"))
         own = [i for i, turn in enumerate(script.turns) if turn.name == c]
         starts = np.cumsum([0] + [len(script.turns[i].text) + 1 for i in own])  # where each turn begins in the text

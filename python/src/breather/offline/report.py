@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from breather.offline import plot
+from breather.offline import plot, takes
 from breather.offline.takefiles import (
     FramesFile,
     Sound,
@@ -41,7 +41,7 @@ def take_from_render(name: str, text: str, work: Path, stems: bool, voice: str =
     rate of info.tsv, timeline.tsv, spoken by `voice` ("" for the default). The sound and the
     frames stay in their files."""
     audio = Sound(path=work / ("stems.wav" if stems else "take.wav"), channels=2)
-    frames = FramesFile(work / "frames", audio.seconds, frame_rate(work / "info.tsv"))
+    frames = FramesFile(work / "frames", audio.seconds, frame_rate(work / takes.INFO_FILE))
     return Take(name, audio, frames, breaths(text, read_timeline(work / "timeline.tsv")), spoken_by(voice))
 
 

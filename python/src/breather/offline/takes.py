@@ -15,6 +15,7 @@ in the user's SuperCollider folder, or a folder that ``sclang_conf.yaml`` includ
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import re
 import shutil
@@ -23,11 +24,14 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
 import platformdirs
+import psutil
 
+from breather.offline import stopping
 from breather.offline.plotting import PLOT_MISSING, can_plot
 from breather.offline.progress import Progress
 from breather.protocol import DEFAULT_SEED, DEFAULT_STYLE, MAX_SEED, check_style
@@ -60,6 +64,22 @@ OFFLINE_START_UP = Path(__file__).resolve().parent / "offline_sclang" / "ignore"
 
 # The file that marks a folder as Breather's class library: the quark's own.
 _LIBRARY_MARK = Path("Breather.quark")
+
+# A take's work folder in its output folder: ".breather-KIND-" and a random part. It holds
+# OWNER_FILE, which names the process that made it (host, pid and start time): a run killed
+# (SIGKILL) cannot remove its own, and a later run in the same folder removes every one whose
+# process is gone. One without the file (a run killed as it made it, or of an older version)
+# is removed once it is OWNERLESS_AGE seconds old.
+WORK_PREFIX = ".breather-"
+WORK_KINDS = ("render", "dialogue", "demo")
+OWNER_FILE = "owner"
+OWNERLESS_AGE = 60.0
+# A take of a render's work folder (take-N): TAG_FILE holds the tag its caller gave it (batch:
+# its line's hash), by which a later run may use it (finished_takes) once the render has
+# written its INFO_FILE, BreatherRender's last (its infoFile).
+TAG_FILE = "tag"
+INFO_FILE = "info.tsv"
+_SOURCE_FILE = "source.txt"  # the text of a render's take, in its take folder
 
 
 class TakeError(Exception):
@@ -153,7 +173,9 @@ def run_sclang(script: str, env: dict[str, str], work: Path, limit: float, progr
         raise TakeError("sclang is not installed (make setup installs supercollider-language)")
     language = sclang_command(find_sc_dir() / "scripts" / script, work, offline)
     command = ["timeout", "--kill-after=5", str(int(limit)), *language]
-    full_env = sclang_env({"BREATHER_WORK": str(work), **env})
+    stop_file = work / stopping.STOP_FILE
+    full_env = sclang_env({"BREATHER_WORK": str(work), stopping.PARENT_PID_VARIABLE: str(os.getpid()),
+                           stopping.STOP_FILE_VARIABLE: str(stop_file), **env})
     try:
         proc = subprocess.Popen(command, env=full_env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True, errors="replace")
@@ -163,35 +185,25 @@ def run_sclang(script: str, env: dict[str, str], work: Path, limit: float, progr
     if progress is not None and sizes:
         progress.start(sum(sizes), "asking for breath groups")
     lines: list[str] = []
-    with proc:
-        try:
-            assert proc.stdout is not None
-            for line in proc.stdout:
-                lines.append(line)
-                if on_compiled is not None and line.startswith(_COMPILED):
-                    on_compiled()
-                if not line.startswith("BREATHER-"):
-                    continue
-                if line.startswith("BREATHER-PROGRESS ") and progress is not None:
-                    job, offset = (int(x) for x in line.split()[1:3])
-                    if job < len(before):
-                        progress.update(before[job] + offset)
-                elif line.startswith("BREATHER-PHASE "):
-                    _, job_text, words = (line.strip().split(" ", 2) + ["", ""])[:3]
-                    if progress is not None:
-                        progress.phase(words)
-                    if on_phase is not None and job_text.isdigit():
-                        on_phase(int(job_text))
-            proc.wait()
-        except BaseException:
-            # Ctrl-C: `timeout` runs sclang in a process group of its own, which the terminal's
-            # SIGINT does not reach; SIGTERM to `timeout` passes on to sclang and its scsynth.
-            proc.terminate()
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-            raise
+    with proc, stopping.session(proc, stop_file):
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.append(line)
+            if on_compiled is not None and line.startswith(_COMPILED):
+                on_compiled()
+            if not line.startswith("BREATHER-"):
+                continue
+            if line.startswith("BREATHER-PROGRESS ") and progress is not None:
+                job, offset = (int(x) for x in line.split()[1:3])
+                if job < len(before):
+                    progress.update(before[job] + offset)
+            elif line.startswith("BREATHER-PHASE "):
+                _, job_text, words = (line.strip().split(" ", 2) + ["", ""])[:3]
+                if progress is not None:
+                    progress.phase(words)
+                if on_phase is not None and job_text.isdigit():
+                    on_phase(int(job_text))
+        proc.wait()
     output = "".join(lines)
     # "BREATHER-ERROR <status> <message>": the script's own word, as sclang's exit status is
     # not always the one the script gave.
@@ -216,16 +228,57 @@ def check_output_dir(out: Path) -> None:
         raise TakeError(f"cannot write to {out}: {error.strerror or error}", 2) from None
 
 
+def _owner() -> dict[str, object]:
+    return {"host": socket.gethostname(), "pid": os.getpid(), "started": psutil.Process().create_time()}
+
+
+def _owner_gone(folder: Path) -> bool:
+    """Whether the process that made the work folder `folder` is gone (one of another host is not)."""
+    try:
+        owner = json.loads((folder / OWNER_FILE).read_text(encoding="utf-8"))
+        host, pid, started = owner["host"], int(owner["pid"]), float(owner["started"])
+    except (OSError, ValueError, KeyError, TypeError):
+        try:
+            return time.time() - folder.stat().st_mtime > OWNERLESS_AGE
+        except OSError:
+            return False  # gone meanwhile
+    if host != socket.gethostname():
+        return False
+    try:
+        return abs(psutil.Process(pid).create_time() - started) > 1  # another process has its pid now
+    except psutil.Error:  # NoSuchProcess: gone; AccessDenied: alive
+        return not psutil.pid_exists(pid)
+
+
+def stale_work_folders(out: Path) -> list[Path]:
+    """The work folders in `out` whose process is gone (see WORK_PREFIX)."""
+    try:
+        entries = list(out.iterdir())
+    except OSError:
+        return []
+    kinds = tuple(f"{WORK_PREFIX}{kind}-" for kind in WORK_KINDS)
+    return sorted(p for p in entries if p.name.startswith(kinds) and p.is_dir() and _owner_gone(p))
+
+
+def remove_stale_work_folders(out: Path) -> None:
+    for folder in stale_work_folders(out):
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 @contextlib.contextmanager
-def work_folder(out: Path, prefix: str) -> Iterator[Path]:
-    """A work folder inside `out` (made if it is not there: check_output_dir), removed at the
-    end with all it holds. When what runs inside fails, an `out` made here goes too if it is
-    empty: a failed take leaves nothing behind, not even the folder it was to go in."""
+def work_folder(out: Path, kind: str) -> Iterator[Path]:
+    """A work folder of `kind` (WORK_KINDS) inside `out` (made if it is not there:
+    check_output_dir), removed at the end with all it holds; those that killed runs left are
+    removed first. When what runs inside fails, an `out` made here goes too if it is empty: a
+    failed take leaves nothing behind, not even the folder it was to go in."""
+    assert kind in WORK_KINDS
     made = not out.exists()
     check_output_dir(out)
-    work = Path(tempfile.mkdtemp(dir=out, prefix=prefix))
+    remove_stale_work_folders(out)
+    work = Path(tempfile.mkdtemp(dir=out, prefix=f"{WORK_PREFIX}{kind}-"))
     failed = True
     try:
+        (work / OWNER_FILE).write_text(json.dumps(_owner()), encoding="utf-8")
         yield work
         failed = False
     finally:
@@ -252,14 +305,16 @@ def settings_text(settings: list[tuple[str, float]]) -> str:
 def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[tuple[str, float]],
            stems: bool = False, sidecar_port: int | None = None, style: str = DEFAULT_STYLE,
            seed: int = DEFAULT_SEED, breath_sounds: Path | None = None, plot: bool = True,
-           progress: Progress | None = None, voice: str = "") -> list[Path]:
+           progress: Progress | None = None, voice: str = "", tags: list[str] | None = None) -> list[Path]:
     """Render each (name, text) offline into out/NAME.wav, -frames.csv, -breaths.json and .png,
     all in one sclang session, the breath groups placed in `style`, the breaths varied by
     `seed`, played from the recordings in `breath_sounds`, spoken by `voice` ("" for the
     language's default; render.scd reads them from $BREATHER_STYLE, $BREATHER_SEED,
     $BREATHER_BREATH_SOUNDS, $BREATHER_VOICE). Nothing is moved into `out`
     unless every take worked. ``plot=False``: no NAME.png. `progress` hears of every breath
-    group as the render asks for it, and of each take's files."""
+    group as the render asks for it, and of each take's files. `tags`, one a text, are kept
+    with each take in the work folder, where a later run finds those a killed one finished
+    (finished_takes)."""
     try:
         style = check_style(style)
     except ValueError as error:
@@ -273,14 +328,16 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
     if plot:
         _check_plotting()
     find_sc_dir()
-    with work_folder(out, ".breather-render-") as work:
+    with work_folder(out, "render") as work:
         port = sidecar_port or free_port()
         jobs = []
         for i, (_, text) in enumerate(texts):
             folder = work / f"take-{i}"
             folder.mkdir()
-            (folder / "source.txt").write_bytes(text.encode("utf-8"))
-            jobs.append(f"{folder / 'source.txt'}\t{folder}\n")
+            (folder / _SOURCE_FILE).write_bytes(text.encode("utf-8"))
+            if tags is not None:
+                (folder / TAG_FILE).write_text(tags[i], encoding="utf-8")
+            jobs.append(f"{folder / _SOURCE_FILE}\t{folder}\n")
         (work / "jobs.tsv").write_text("".join(jobs))
         env = {"BREATHER_JOBS": str(work / "jobs.tsv"), "BREATHER_PRESET": preset,
                "BREATHER_SET": settings_text(settings),
@@ -302,6 +359,33 @@ def render(texts: list[tuple[str, str]], out: Path, preset: str, settings: list[
         except OSError as error:  # a full disk, most likely
             raise TakeError(f"cannot write the take into {out}: {error.strerror or error}", 2) from None
         return _move_into_place(out, [path for paths in finished for path in paths])
+
+
+def finished_takes(out: Path) -> dict[str, Path]:
+    """The takes that renders killed before their end had finished, in the work folders they
+    left in `out` (stale_work_folders), by their tags (see render): their take folders."""
+    found: dict[str, Path] = {}
+    for work in stale_work_folders(out):
+        for folder in sorted(work.glob("take-*")):
+            try:
+                tag = (folder / TAG_FILE).read_text(encoding="utf-8")
+            except (OSError, UnicodeDecodeError):
+                continue
+            if (folder / INFO_FILE).is_file() and (folder / _SOURCE_FILE).is_file():
+                found.setdefault(tag, folder)
+    return found
+
+
+def finish_take(folder: Path, name: str, out: Path, plot: bool, voice: str = "") -> list[Path]:
+    """The files of the take a killed render finished in `folder` (finished_takes), into `out`
+    as the render would have written them; TakeError when they cannot be made from it."""
+    from breather.offline import takefiles  # see _finish
+
+    try:
+        text = (folder / _SOURCE_FILE).read_bytes().decode("utf-8")
+        return _move_into_place(out, _finish(folder, name, False, text, plot, voice))
+    except (takefiles.ReportError, OSError, UnicodeDecodeError) as error:
+        raise TakeError(f"the take in {folder} cannot be used: {error}") from None
 
 
 def run_with_sidecar(script: str, env: dict[str, str], work: Path, port: int, limit: float, sizes: list[int],
@@ -411,7 +495,7 @@ def demo(text: str, out: Path, name: str = "demo", seed: int = DEFAULT_SEED, voi
     and breaths of the offline one."""
     _check_plotting()
     find_sc_dir()
-    with work_folder(out, f".{name}-demo-") as work:
+    with work_folder(out, "demo") as work:
         env = {"BREATHER_TEXT_FILE": str(work / "text.txt"), "BREATHER_SERVER_PORT": str(free_port()),
                "BREATHER_SIDECAR_PORT": str(free_port()), "BREATHER_SEED": str(seed), "BREATHER_VOICE": voice}
         (work / "text.txt").write_bytes(text.encode("utf-8"))
