@@ -1,7 +1,12 @@
 """`breather batch`: lines checked one by one, an index of every line, resumable, a bad line kept apart."""
 
 import json
+import os
+import socket
+import subprocess
+import time
 
+import psutil
 import pytest
 from commands import breather
 
@@ -178,3 +183,63 @@ def test_a_voice_comes_from_the_line_its_speaker_or_the_batch(tmp_path):
     assert lines[0].group_key() != lines[1].group_key()
     assert lines[0].inputs()["voice"] == "piper:en_US-joe-medium"
     assert batch.read_lines(source)[0].voice == "", "no --voice: the default voice of the language"
+
+
+def stale_work_folder(out, name, pid=None, started=0.0):
+    """A work folder as a render leaves it, its owner `pid` (by default one that has exited)."""
+    if pid is None:
+        ended = subprocess.Popen(["true"])
+        ended.wait()
+        pid = ended.pid
+    work = out / f"{takes.WORK_PREFIX}render-{name}"
+    work.mkdir(parents=True)
+    (work / takes.OWNER_FILE).write_text(json.dumps({"host": socket.gethostname(), "pid": pid, "started": started}))
+    return work
+
+
+def test_a_batch_uses_the_takes_a_killed_one_finished_and_removes_what_it_left(tmp_path):
+    from test_report import TEXT, write_render_work
+
+    out = tmp_path / "out"
+    rows = [f'a,"{TEXT}"\n', 'b,"Two."\n']
+    lines = lines_of(tmp_path, rows)
+    stale = stale_work_folder(out, "killed")
+    finished, unfinished = stale / "take-0", stale / "take-1"
+    for folder, line in ((finished, lines[0]), (unfinished, lines[1])):
+        folder.mkdir()
+        (folder / "source.txt").write_text(line.text)
+        (folder / takes.TAG_FILE).write_text(batch._tag(line, False))
+    write_render_work(finished)
+    write_render_work(unfinished, info=None)  # killed before its last file
+    sound = (finished / "take.wav").read_bytes()
+    live = stale_work_folder(out, "live", os.getpid(), psutil.Process().create_time())
+    old = out / f"{takes.WORK_PREFIX}dialogue-old"  # of a version that named no owner
+    new = out / f"{takes.WORK_PREFIX}demo-new"  # being made
+    old.mkdir()
+    new.mkdir()
+    os.utime(old, (time.time() - 2 * takes.OWNERLESS_AGE,) * 2)
+    fake = FakeRenderer()
+    summary = batch.run(lines, out, plot=False, renderer=fake)
+    assert fake.sessions == [["b"]], "only the line the killed batch had not finished is rendered"
+    assert (summary.rendered, summary.failed) == (2, 0)
+    assert (out / "a.wav").read_bytes() == sound, "the take it finished, as it would have written it"
+    index = {r["id"]: r for r in map(json.loads, (out / batch.INDEX_NAME).read_text().splitlines())}
+    assert index["a"]["status"] == "ok" and index["a"]["stats"]["groups"] == 2
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted([live.name, new.name]), (
+        "the folders of dead processes went; a living one's, and one just made, stay")
+
+
+def test_a_take_of_other_inputs_is_not_used(tmp_path):
+    from test_report import TEXT, write_render_work
+
+    out = tmp_path / "out"
+    stale = stale_work_folder(out, "killed")
+    folder = stale / "take-0"
+    folder.mkdir()
+    (folder / "source.txt").write_text(TEXT)
+    (folder / takes.TAG_FILE).write_text(batch._tag(lines_of(tmp_path, [f'a,"{TEXT}"\n'])[0], False))
+    write_render_work(folder)
+    fake = FakeRenderer()
+    batch.run(lines_of(tmp_path, [f'a,"{TEXT}",,calm\n']), out, plot=False, renderer=fake)
+    assert fake.sessions == [["a"]], "another preset: rendered again"
+    assert not stale.exists()

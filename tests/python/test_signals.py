@@ -176,3 +176,33 @@ def test_a_batch_stopped_by_sigterm_stops_every_session(tmp_path):
     assert left == [], f"SIGTERM left these running: {left}"
     assert code == 128 + signal.SIGTERM, err
     assert list((tmp_path / "out").glob(WORK_FOLDERS)) == []
+
+
+def test_a_killed_batch_leaves_the_takes_it_finished_to_the_next_run(tmp_path):
+    lines = tmp_path / "lines.csv"
+    long = PASSAGE.read_text().replace('"', "'").replace("\n", " ") * 2
+    lines.write_text(f'id,text\na,"A short one."\nb,"Another short one."\nc,"{long}"\n')
+    out = tmp_path / "out"
+    take = Take("batch", str(lines), "--out", str(out), "--no-plot")
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob(f"{WORK_FOLDERS}/take-1/info.tsv")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        code, _ = take.stop(signal.SIGKILL)
+        left = take.left_running()
+    finally:
+        take.kill_all()
+    assert code == -signal.SIGKILL and left == [], left
+    assert not (out / "a.wav").exists(), "a session's takes are moved into place at its end"
+    again = Take("batch", str(lines), "--out", str(out), "--no-plot")
+    try:
+        again.wait_for("scsynth")
+        jobs = [p.read_text().splitlines() for p in out.glob(f"{WORK_FOLDERS}/jobs.tsv")]
+        output, err = again.proc.communicate(timeout=300)
+    finally:
+        again.kill_all()
+    assert again.proc.returncode == 0, err
+    assert [len(j) for j in jobs] == [1], f"only the line it had not finished is rendered: {jobs}"
+    assert "3 lines: 3 rendered" in output
+    assert all((out / f"{i}.wav").is_file() for i in "abc")
+    assert list(out.glob(WORK_FOLDERS)) == []
