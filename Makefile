@@ -25,7 +25,7 @@ MYPY := $(VENV)/bin/mypy --config-file python/pyproject.toml
 # no server (TestBreatherSync needs none either, but waits out its time-outs: about 10 s).
 FAST := not realtime and not sclang and not tts and not browser and not slow
 SC_FAST_TESTS := TestBreathParams TestBreathPlanner TestBreathSounds TestBreatherFormat TestBreatherFrameClock \
-	TestBreatherOSCQuery TestBreatherGlides TestBreatherStateMachine
+	TestBreatherOSCQuery TestBreatherGlides TestBreatherStateMachine TestBreatherParentWatch
 
 # make demo [TEXT="..."] [TEXT_FILE=path]: speaks through the sound card (JACK or PipeWire's
 # JACK), or through JACK's dummy driver when there is none, and records the take into out/.
