@@ -3,12 +3,15 @@ played from a socket here, an HTTP and a WebSocket client; and its refusals."""
 
 from __future__ import annotations
 
+import contextlib
 import http.client
 import json
+import os
 import socket
 import subprocess
 import time
 
+import psutil
 import pytest
 from commands import BREATHER, breather
 from pythonosc.osc_bundle_builder import OscBundleBuilder
@@ -129,3 +132,28 @@ def test_web_pages_get_nothing_neither_a_get_nor_a_listen(tmp_path, character_so
         proc.terminate()
         _, err = proc.communicate(timeout=10)
     assert "refused a request from the origin 'http://attacker.example'" in err
+
+
+def test_it_stops_when_the_shell_that_started_it_is_killed(tmp_path, character_socket):
+    """sclang starts it below a shell (BreatherOSCQuery.shellScript); a shell killed must not
+    leave it serving on the port that the restart needs (issue 24, item 6)."""
+    path = tmp_path / "ada.json"
+    path.write_text(json.dumps(description(character_socket.getsockname()[1])))
+    port = free_tcp_and_udp_port()
+    shell = subprocess.Popen(["/bin/sh", "-c", '"$0" "$@" & wait', BREATHER, "oscquery", "--description", str(path),
+                              "--port", str(port), "--no-zeroconf", "--parent-pid", str(os.getpid())],
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    server = psutil.Process(shell.pid)
+    try:
+        assert shell.stdout is not None
+        assert "OSCQuery of" in shell.stdout.readline()
+        server = server.children()[0]
+        shell.kill()
+        shell.wait()
+        gone, _ = psutil.wait_procs([server], timeout=5)
+        assert gone, "it stopped, although the process named by --parent-pid runs on"
+    finally:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            server.kill()
+        shell.kill()
+        shell.wait()

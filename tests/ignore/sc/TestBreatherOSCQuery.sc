@@ -37,22 +37,41 @@ TestBreatherOSCQuery : UnitTest {
 		// A stand-in for a Breather: what BreatherOSCQuery asks of its character.
 		var character = (name: \oscquerytest, frameRate: 60, freed: false, removed: 0,
 			addClient: {}, removeClient: { |self| self.removed = self.removed + 1 });
-		var port = 47000 + 1000.rand, published, first, deadline;
+		var port = 47000 + 1000.rand, published, first, server, deadline;
 		published = BreatherOSCQuery(character, port);
 		first = published.pid;
 		1.wait;  // it is serving
-		["kill", "-KILL", first.asString].unixCmd(postOutput: false);
+		// The Python process itself, below the shell that reports how it ended.
+		server = "pgrep -P %".format(first).unixCmdGetStdOut.split($\n).reject(_.isEmpty);
+		this.assertEquals(server.size, 1, "the server runs below its shell");
+		["kill", "-KILL", server[0]].unixCmd(postOutput: false);
 		deadline = SystemClock.seconds + 10;
 		while { (published.restarts < 1 or: { published.pid.isNil }) and: { SystemClock.seconds < deadline } } {
 			0.1.wait
 		};
-		this.assert(published.lastExit.notNil and: { published.lastExit.contains("killed from outside") },
-			"the kill is reported as one, not as a clean exit: %".format(published.lastExit));
+		this.assert(published.lastExit.notNil and: { published.lastExit.contains("killed by signal 9 (SIGKILL)") },
+			"the kill is reported as what it was, not as a clean exit: %".format(published.lastExit));
 		this.assertEquals(published.restarts, 1, "it is started again");
 		this.assert(published.pid.notNil and: { published.pid != first }, "a new process");
 		this.assertEquals(published.port, port, "on the same port");
 		this.assertEquals(character.removed, 0, "its mirror client stays");
 		published.free;
 		this.assertEquals(BreatherOSCQuery.exitCause(2), "exit code 2; see its message above", "other codes as they are");
+		this.assertEquals(BreatherOSCQuery.exitCause(128 + 15), "killed by signal 15 (SIGTERM)", "each signal by its name");
+		this.assertEquals(BreatherOSCQuery.exitCause(128 + 30), "killed by signal 30", "or its number");
+	}
+
+	test_theShellPassesOnSIGTERMAndGivesTheStatusBack {
+		var run = { |script, signal|
+			var cond = CondVar.new, code, pid;
+			pid = ["/bin/sh", "-c", BreatherOSCQuery.shellScript, "/bin/sh", "-c", script].unixCmd({ |c| code = c; cond.signalAll }, false);
+			signal !? { 0.5.wait; ["kill", "-" ++ signal, pid.asString].unixCmd(postOutput: false) };
+			cond.waitFor(10, { code.notNil });
+			code
+		};
+		this.assertEquals(run.("exit 3"), 3, "a status as it is");
+		this.assertEquals(run.("kill -9 $$"), 128 + 9, "a signal as 128 + its number");
+		this.assertEquals(run.("sleep 20 & s=$!; trap 'kill $s; exit 4' TERM; wait", \TERM), 4,
+			"SIGTERM reaches the process, whose own status comes back");
 	}
 }

@@ -25,7 +25,7 @@ that name no Origin or its own (``loopback_http.origin_allowed``), with no CORS 
 page open in the user's browser can neither read the tree nor LISTEN.
 
 It exits on SIGINT or SIGTERM (within ``CLOSE_TIMEOUT`` and the zeroconf goodbye), or when the
-process that started it is gone (``--parent-pid``).
+process that started it is gone (``--parent-pid``, or its own parent).
 Nothing that arrives is run: datagrams are read by python-osc and type-checked against the
 tree, WebSocket commands are JSON of two known keys, paths are looked up, never evaluated.
 """
@@ -38,6 +38,7 @@ import http
 import json
 import logging
 import math
+import os
 import socket
 import urllib.parse
 from collections.abc import Callable
@@ -296,10 +297,15 @@ def _all_ipv4() -> list[str]:
 
 
 async def _watch_parent(pid: int, stop: asyncio.Event) -> None:
+    """Stop when `pid` (sclang) is gone, or the process that started this one: sclang starts it
+    through a shell that reports how it ended (BreatherOSCQuery), and a shell killed leaves it
+    to init, still serving on the port a restart needs."""
+    starter = os.getppid()
     while not stop.is_set():
         await asyncio.sleep(PARENT_CHECK)
-        if not psutil.pid_exists(pid):
-            log.warning("parent process %d is gone: stopping", pid)
+        gone = pid if not psutil.pid_exists(pid) else starter if os.getppid() != starter else None
+        if gone is not None:
+            log.warning("parent process %d is gone: stopping", gone)
             stop.set()
 
 

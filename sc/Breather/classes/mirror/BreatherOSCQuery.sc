@@ -14,13 +14,15 @@ received), streams values to WebSocket listeners, and advertises itself as _oscj
 client, stops the process by its pid and deletes the file; so does the library's shutdown
 or recompile (ShutDown), which would otherwise leave the port held.
 
-A process that stops by itself is posted, with its own message just above, and started again
-on the same port, as the sidecar is: the mirror client stays. sclang's unixCmd action gets
-WEXITSTATUS of the child's status, which is 0 for a child killed by a signal (kill -9) as for
-a clean exit; the process exits 0 by itself only on SIGTERM or SIGINT, which here only `free`
-sends, so an exit 0 not asked for is reported as a kill from outside. Exit code 2 (the port
-taken, a description refused) is not retried, nor is a process that stops within
-`stableSeconds` of its start `maxQuickRestarts` times in a row; then the client is removed.
+A process that stops by itself is posted, with its own message just above and how it ended,
+and started again on the same port, as the sidecar is: the mirror client stays. sclang's
+unixCmd action gets only WEXITSTATUS of a child's status, 0 for a child killed by a signal
+(kill -9) as for a clean exit, so the process runs under a shell (`shellScript`) that waits
+for it and exits with its status, 128 + N for signal N, and passes SIGTERM on to it; `pid` is
+the shell's. Exit code 2 (the port taken, a description refused) is not retried, nor is a
+process that stops within `stableSeconds` of its start `maxQuickRestarts` times in a row;
+then the client is removed. A shell killed leaves the process to init, which it notices
+(`breather oscquery` stops when its parent changes) before a restart needs the port.
 */
 BreatherOSCQuery {
 	var <character, <port, <format, <pid, <addr, file, stopping = false;
@@ -29,6 +31,12 @@ BreatherOSCQuery {
 	classvar <>restartDelay = 0.5, <>stableSeconds = 10, <>maxQuickRestarts = 3;
 	// `breather oscquery`'s status for arguments it refuses (the port taken, a bad description).
 	const usageError = 2;
+	// A shell's status for a child that a signal ended: this plus the signal's number.
+	const signalled = 128;
+	// The names of the signals that may end the process, by number (POSIX's, as on Linux).
+	classvar signalNames;
+
+	*initClass { signalNames = (1: "SIGHUP", 2: "SIGINT", 3: "SIGQUIT", 6: "SIGABRT", 9: "SIGKILL", 11: "SIGSEGV", 15: "SIGTERM") }
 
 	// Publish the client `format` (and `mapping`) of `character` at `port`: throws an Error,
 	// and starts nothing, for a bad port, format or mapping.
@@ -92,21 +100,29 @@ BreatherOSCQuery {
 
 	printOn { |stream| stream << "BreatherOSCQuery(" << character.name.asCompileString << ", " << port << ")" }
 
+	// The shell the process runs under (its arguments: the command and its own): its error
+	// output joined to what sclang posts; SIGTERM, SIGINT and SIGHUP passed on; the process's
+	// status given back, 128 + N for signal N (a `wait` a trap cut short is waited again).
+	*shellScript {
+		^"\"$0\" \"$@\" 2>&1 & child=$!; trap 'kill -TERM $child 2>/dev/null' TERM INT HUP; "
+		"wait $child; status=$?; while kill -0 $child 2>/dev/null; do wait $child; status=$?; done; exit $status"
+	}
+
 	prStart {
-		// An argument list, not a shell line: sh only joins the process's error output to what
-		// sclang posts; nothing given here is interpreted.
-		var command = ["/bin/sh", "-c", "exec \"$0\" \"$@\" 2>&1", BreatherSidecar.command, "oscquery",
+		// An argument list, not a shell line: nothing given here is interpreted.
+		var command = ["/bin/sh", "-c", this.class.shellScript, BreatherSidecar.command, "oscquery",
 			"--description", file, "--port", port.asString, "--parent-pid", thisProcess.pid.asString];
 		startedAt = SystemClock.seconds;
 		pid = command.unixCmd({ |code, exitPid| this.prExited(code, exitPid) }, true);
 	}
 
-	// Why a process that was not stopped here ended, from its exit code as unixCmd gives it.
+	// Why a process that was not stopped here ended, from its shell's exit status.
 	*exitCause { |code|
-		^if(code == 0) {
-			"killed from outside: sclang reports exit code 0 for a process ended by a signal (kill -9, say), "
-			"and it exits 0 by itself only on SIGTERM or SIGINT, which were not sent from here"
-		} { "exit code %; see its message above".format(code) }
+		var number = code - signalled;
+		^case
+			{ number > 0 } { "killed by signal %%".format(number, signalNames[number] !? { |name| " (%)".format(name) } ? "") }
+			{ code == 0 } { "it exited by itself, as on a SIGTERM or SIGINT from outside" }
+			{ "exit code %; see its message above".format(code) }
 	}
 
 	prExited { |code, exitPid|
