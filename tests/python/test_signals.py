@@ -30,8 +30,8 @@ class Take:
     """A `breather` command run as a job system runs it, with every process it starts followed:
     those below it, and those started later by one of them (the sclang may start a sidecar)."""
 
-    def __init__(self, *args: str):
-        self.proc = subprocess.Popen([BREATHER, *args, "--quiet"], stdin=subprocess.DEVNULL,
+    def __init__(self, *args: str, quiet: bool = True):
+        self.proc = subprocess.Popen([BREATHER, *args, *(["--quiet"] if quiet else [])], stdin=subprocess.DEVNULL,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.seen: dict[int, psutil.Process] = {}
 
@@ -206,3 +206,20 @@ def test_a_killed_batch_leaves_the_takes_it_finished_to_the_next_run(tmp_path):
     assert "3 lines: 3 rendered" in output
     assert all((out / f"{i}.wav").is_file() for i in "abc")
     assert list(out.glob(WORK_FOLDERS)) == []
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_a_demo_stopped_by_a_signal_quits_its_server(tmp_path, sig):
+    take = Take("demo", "--text-file", str(long_text(tmp_path)), "--out", str(tmp_path / "out"), quiet=False)
+    try:
+        take.wait_for("scsynth")
+        time.sleep(3)  # the character has started, its sidecar too
+        code, err = take.stop(sig)
+        left = take.left_running()
+    finally:
+        take.kill_all()
+    assert left == [], f"{signal.Signals(sig).name} left these running: {left}"
+    assert code == (128 + sig if sig != signal.SIGKILL else -sig), err
+    if sig != signal.SIGKILL:
+        assert list((tmp_path / "out").glob(WORK_FOLDERS)) == []
