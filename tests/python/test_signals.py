@@ -6,6 +6,7 @@ work folder the killed one left."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -16,12 +17,14 @@ import psutil
 import pytest
 from commands import BREATHER
 
+from breather.offline import takes
+
 PASSAGE = Path(__file__).parents[2] / "examples" / "passage.txt"
 # How long every process of a take has to end once its `breather` is stopped: the sclang's
 # watch looks at its parent twice a second, the sidecar's too, and a stop waits a few seconds
 # for the sclang before it kills it.
 GONE_WITHIN = 15
-WORK_FOLDERS = ".breather-*-*"
+WORK_FOLDERS = f"{takes.WORK_PREFIX}*"
 
 pytestmark = [pytest.mark.sclang, pytest.mark.tts]
 
@@ -95,6 +98,14 @@ class Take:
                 process.kill()
             except psutil.NoSuchProcess:
                 continue
+
+
+def owner_pid(work: Path) -> int | None:
+    """The pid of the process that made the work folder `work` (None while it is being made)."""
+    try:
+        return int(json.loads((work / takes.OWNER_FILE).read_text())["pid"])
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 def long_text(tmp_path: Path, name: str = "long") -> Path:
@@ -180,7 +191,7 @@ def test_a_batch_stopped_by_sigterm_stops_every_session(tmp_path):
 
 def test_a_killed_batch_leaves_the_takes_it_finished_to_the_next_run(tmp_path):
     lines = tmp_path / "lines.csv"
-    long = PASSAGE.read_text().replace('"', "'").replace("\n", " ") * 2
+    long = PASSAGE.read_text().replace('"', "'").replace("\n", " ") * 10  # still rendering when the batch is killed
     lines.write_text(f'id,text\na,"A short one."\nb,"Another short one."\nc,"{long}"\n')
     out = tmp_path / "out"
     take = Take("batch", str(lines), "--out", str(out), "--no-plot")
@@ -195,9 +206,12 @@ def test_a_killed_batch_leaves_the_takes_it_finished_to_the_next_run(tmp_path):
     assert code == -signal.SIGKILL and left == [], left
     assert not (out / "a.wav").exists(), "a session's takes are moved into place at its end"
     again = Take("batch", str(lines), "--out", str(out), "--no-plot")
+    jobs: list[list[str]] = []
     try:
-        again.wait_for("scsynth")
-        jobs = [p.read_text().splitlines() for p in out.glob(f"{WORK_FOLDERS}/jobs.tsv")]
+        while again.proc.poll() is None and not jobs:  # its session's texts
+            jobs = [p.read_text().splitlines() for p in out.glob(f"{WORK_FOLDERS}/jobs.tsv")
+                    if owner_pid(p.parent) == again.proc.pid]
+            time.sleep(0.05)
         output, err = again.proc.communicate(timeout=300)
     finally:
         again.kill_all()

@@ -379,12 +379,10 @@ def finished_takes(out: Path) -> dict[str, Path]:
 def finish_take(folder: Path, name: str, out: Path, plot: bool, voice: str = "") -> list[Path]:
     """The files of the take a killed render finished in `folder` (finished_takes), into `out`
     as the render would have written them; TakeError when they cannot be made from it."""
-    from breather.offline import takefiles  # see _finish
-
     try:
         text = (folder / _SOURCE_FILE).read_bytes().decode("utf-8")
         return _move_into_place(out, _finish(folder, name, False, text, plot, voice))
-    except (takefiles.ReportError, OSError, UnicodeDecodeError) as error:
+    except (OSError, RuntimeError, ValueError) as error:  # ReportError, soundfile's, a text not UTF-8
         raise TakeError(f"the take in {folder} cannot be used: {error}") from None
 
 
