@@ -112,6 +112,7 @@ class OSCQueryServer:
     def __init__(self, description: Description, host: str = "127.0.0.1", port: int = 0, advertise: bool = True):
         self.description = description
         self.host, self.port, self.advertise = host, port, advertise
+        self.starter = os.getppid()  # now, not once serving: it may be gone by then (_watch_parent)
         self.tree = build_tree(description)
         self.methods: dict[str, Node] = {}
         self._collect(self.tree)
@@ -274,7 +275,8 @@ class OSCQueryServer:
                     self.service_name = info.name
                 if started is not None:
                     started(self)
-                watcher = asyncio.create_task(_watch_parent(parent_pid, stop)) if parent_pid is not None else None
+                watcher = (asyncio.create_task(_watch_parent(parent_pid, self.starter, stop)) if parent_pid is not None
+                           else None)
                 await stop.wait()
                 if watcher is not None:
                     watcher.cancel()
@@ -296,11 +298,10 @@ def _all_ipv4() -> list[str]:
     return [a for a in get_all_addresses() if not a.startswith("127.")] or ["127.0.0.1"]
 
 
-async def _watch_parent(pid: int, stop: asyncio.Event) -> None:
-    """Stop when `pid` (sclang) is gone, or the process that started this one: sclang starts it
-    through a shell that reports how it ended (BreatherOSCQuery), and a shell killed leaves it
-    to init, still serving on the port a restart needs."""
-    starter = os.getppid()
+async def _watch_parent(pid: int, starter: int, stop: asyncio.Event) -> None:
+    """Stop when `pid` (sclang) is gone, or `starter`, the process that started this one: sclang
+    starts it through a shell that reports how it ended (BreatherOSCQuery), and a shell killed
+    leaves it to init, still serving on the port a restart needs."""
     while not stop.is_set():
         await asyncio.sleep(PARENT_CHECK)
         gone = pid if not psutil.pid_exists(pid) else starter if os.getppid() != starter else None
