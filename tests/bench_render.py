@@ -94,6 +94,10 @@ def render_piper(source: Path, tmp: Path, length: float) -> None:
     """A render with the shipped Piper voice (--no-plot), against Piper alone on the same groups."""
     alone = synthesis_seconds(source, PIPER_VOICE)
     env = {**os.environ, "XDG_CACHE_HOME": str(tmp / "cache-piper")}
+    # The voice's rewritten graph, made once on a machine (piper_engine.rewritten_path), made here
+    # first: the render's cache is cold, not the voice.
+    subprocess.run([sys.executable, "-c", "from breather.sidecar import piper_engine, piper_voices; "
+                    f"piper_engine.load_voice(piper_voices.find_voice({PIPER_VOICE!r}))"], env=env, check=True)
     out = tmp / "out-piper"
     run = run_measured([BREATHER, "render", str(source), "--out", str(out), "--quiet", "--no-plot",
                         "--voice", PIPER_VOICE], env)
