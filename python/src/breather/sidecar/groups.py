@@ -298,7 +298,7 @@ class TextIndex:
     def _token_markers(self, token: str, i: int, markers: tuple[str, ...]) -> tuple[str, ...]:
         bare = token.rstrip(_CLOSERS)
         last = MARKER_EQUIVALENTS.get(bare[-1:], bare[-1:])
-        if last not in markers or (last == "." and self._is_abbreviation(bare, i)):
+        if last not in markers or (bare.endswith(".") and self._is_abbreviation(bare, i)):
             return ()
         return (last,)
 
