@@ -8,6 +8,7 @@
 # configuration. The run prints "N passed, M failed" and exits non-zero when a test failed
 # or errored, when the class library did not compile, or when the run timed out.
 # Usage: run-sclang-tests.sh [TestClass ...]   (default: all of them)
+# BREATHER_TEST_METHODS="test_a test_b" runs only those methods of the classes named.
 set -u
 root=$(cd "$(dirname "$0")/../.." && pwd)
 limit=${BREATHER_SCLANG_TIMEOUT:-900}

@@ -4,6 +4,8 @@
 (
 var testsDir = "BREATHER_TESTS_DIR".getenv;
 var wanted = "BREATHER_TEST_CLASSES".getenv.split($ ).reject(_.isEmpty).collect(_.asSymbol);
+// BREATHER_TEST_METHODS: only these methods (names, space-separated), to repeat one test.
+var wantedMethods = ("BREATHER_TEST_METHODS".getenv ? "").split($ ).reject(_.isEmpty).collect(_.asSymbol);
 var methodLimit = ("BREATHER_TEST_METHOD_TIMEOUT".getenv ? "180").asFloat;
 var passed = 0, failed = 0, failedNames = List.new;
 var finish = { |extra|
@@ -32,7 +34,8 @@ UnitTest.passVerbosity = UnitTest.brief;
 Routine {
 	UnitTest.reset;
 	classes.do { |cls|
-		var methods = cls.findTestMethods.sort { |a, b| a.name < b.name };
+		var methods = cls.findTestMethods.sort { |a, b| a.name < b.name }
+			.select { |m| wantedMethods.isEmpty or: { wantedMethods.includes(m.name) } };
 		var setUpOk = true;
 		"RUNNING UNIT TEST '%'".format(cls.name).postln;
 		try { cls.setUpClass } { |err|

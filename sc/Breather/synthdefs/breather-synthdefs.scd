@@ -7,9 +7,10 @@
 //                  visemeNext and visemeBlend (BreatherMirror.valueNames) to an audio bus,
 //                  a channel each; the state comes in the same bundles as the ramps, so frames
 //                  carry it in step with the values. The lung follows the paper's linear functions:
-//                  a slew limiter climbs to `target` at `up` per second (volumeLung /
-//                  lengthInspiration) and falls at `down` per second (volumeLung /
-//                  lengthSpeech). Thorax, abdomen and neck are the lung scaled to their
+//                  each `t_ramp` starts a straight line from where the lung is to `target`
+//                  that ends `ramp` seconds later, counted in whole samples from the first
+//                  sample of the bundle's control block (lengthInspiration up, lengthSpeech
+//                  down: BreathPlanner.lungMessage). Thorax, abdomen and neck are the lung scaled to their
 //                  maxima, a full speech breath being BreatherMapping.fullBreath (0.2) of
 //                  vital capacity. Nostril and
 //                  mouth open on a trapezoid during the inspiration; the mouth also follows
@@ -39,8 +40,11 @@
 		openRelease = 0.15, jaw = 4|
 		// jaw: the mouth's opening per unit of the speech's amplitude: a follower level of
 		// 1 / jaw (0.25, a loud syllable after the speech gain) opens it fully.
-		var target = \target.ar(0), up = \up.ar(1), down = \down.ar(1);
-		var lung = Slew.ar(target, up, down);
+		// An envelope segment counts its samples and ends on its target, however long: a slew
+		// limiter's float32 step, rounded at each sample, drifted by up to 0.5% of a ramp (issue
+		// 24 item 19). EnvGen truncates the segment's samples: half a sample more keeps the count.
+		var samples = (\ramp.kr(0) * SampleRate.ir).round.max(1);
+		var lung = EnvGen.ar(Env([0, \target.kr(0)], [(samples + 0.5) * SampleDur.ir]), \t_ramp.tr(0));
 		var breath = lung / BreatherMapping.fullBreath;
 		var open = EnvGen.ar(Env([0, 1, 1, 0], [openAttack, openSustain, openRelease]), \t_open.tr(0));
 		var speaking = Amplitude.ar(In.ar(speechBus), 0.01, 0.08) * jaw;

@@ -31,12 +31,12 @@ TestBreathPlanner : UnitTest {
 			plan = this.plan(2.5);
 			inMsg = BreathPlanner.inspirationMessages(plan, low, (control: 9)).first;
 			outMsg = BreathPlanner.expirationMessages(plan, (control: 9)).first;
-			// The control synth slews at `up` to `target`, from the debt the last group left,
-			// then at `down` to the debt this one leaves (none in the paper's style).
-			this.assertFloatEquals(this.at(inMsg, \up) * plan[\lengthInspiration], this.at(inMsg, \target) + plan[\debt],
-				"%: full at the end of the inspiration".format(style));
-			this.assertFloatEquals(this.at(outMsg, \down) * plan[\lengthSpeech], this.at(inMsg, \target) + plan[\debtAfter],
-				"%: at the debt level at the end of the speech".format(style));
+			// The control synth draws a line to `target` over `ramp` s, from wherever the lung is:
+			// up in the inspiration, down over the speech to the debt this group leaves.
+			this.assertFloatEquals(this.at(inMsg, \ramp), plan[\lengthInspiration], "%: full at the end of the inspiration".format(style));
+			this.assertFloatEquals(this.at(inMsg, \target), plan[\volumeLung], "%: up to the plan's volume".format(style));
+			this.assertFloatEquals(this.at(outMsg, \ramp), plan[\lengthSpeech], "%: at the debt level at the end of the speech".format(style));
+			[inMsg, outMsg].do { |msg| this.assertEquals(this.at(msg, \t_ramp), 1, "%: each starts a new line".format(style)) };
 			this.assertFloatEquals(this.at(outMsg, \target), plan[\debtAfter].neg, "%: down to rest, less the debt".format(style));
 		};
 		low[\style] = \paper;
@@ -87,13 +87,57 @@ TestBreathPlanner : UnitTest {
 	}
 
 	test_aCorrectedInspirationStillEndsOnTime {
-		var estimate = BreathPlanner.estimatedPlan(low), measured = this.plan(6);
+		var measured = this.plan(6);
 		[0.1, 0.3, 0.55].do { |elapsed|
-			var msg = BreathPlanner.adjustMessages(estimate, measured, elapsed, (control: 9)).first;
-			var now = estimate[\volumeLung] / estimate[\lengthInspiration] * elapsed;
-			var reached = now + (this.at(msg, \up) * (measured[\lengthInspiration] - elapsed));
-			this.assertFloatEquals(reached, measured[\volumeLung], "corrected % s in, the lung reaches the measured volume on time".format(elapsed), 1e-6);
+			var msg = BreathPlanner.adjustMessages(measured, elapsed, (control: 9)).first;
+			this.assertFloatEquals(this.at(msg, \ramp), measured[\lengthInspiration] - elapsed,
+				"corrected % s in, the lung reaches the measured volume at the inspiration's end".format(elapsed));
+			this.assertFloatEquals(this.at(msg, \target), measured[\volumeLung], "the measured volume");
 		};
+	}
+
+	// The control synth itself, in an NRT render (no JACK): a breath begun on an estimate from
+	// the middle of a quiet breath, corrected halfway, then 5.85 s of speech. Each line ends on
+	// its sample whatever level it starts from (a slew limiter at the old messages' rates, from
+	// a level guessed as the debt, filled the lung before the breath's end).
+	test_theLungsLinesEndOnTheirSamplesOnTheServer {
+		var dir = Platform.defaultTempDir +/+ "breather-test-lung-%".format(UniqueID.next), cond = CondVar.new, done = false;
+		var nrt = BreatherRender.nrtServer(BreatherMirror.valueNames.size, 0), sr = 48000, block = 64;
+		var at = { |k| (k * block + (block / 4)) / sr };  // a time in block k: its bundle runs at the block's first sample
+		var ids = (control: 1000), estimate, measured, score, data, lung, inspire = 100, correct, expire, sf, tidal, end;
+		low[\style] = \paper;
+		tidal = BreathPlanner.tidalPlan(low);
+		estimate = BreathPlanner.estimatedPlan(low).put(\lengthInspiration, 375 * block / sr);  // whole blocks
+		measured = BreathPlanner.groupPlan((status: "ok", speechStart: 0, speechEnd: 5.85, duration: 5.85), low)
+			.put(\lengthInspiration, estimate[\lengthInspiration]);
+		correct = inspire + 150;
+		expire = inspire + 375;
+		end = (expire * block) + (measured[\lengthSpeech] * sr).round.asInteger;
+		score = Score(BreatherSynthDefs.all.collect { |def| [0.0, [\d_recv, def.asBytes]] } ++ [
+			[0.0, [\s_new, \breatherControl, 1000, 0, 0, \out, 0, \speechBus, 20, \mouthBus, 30]],
+			[at.(10)] ++ BreathPlanner.tidalInMessages(tidal, ids),
+			[at.(inspire)] ++ BreathPlanner.inspirationMessages(estimate, low, ids),
+			[at.(correct)] ++ BreathPlanner.adjustMessages(measured, (correct - inspire) * block / sr, ids),
+			[at.(expire)] ++ BreathPlanner.expirationMessages(measured, ids),
+			[(end + 4800) / sr, [\c_set, 0, 0]]
+		]);
+		File.mkdir(dir);
+		score.recordNRT(dir +/+ "lung.osc", dir +/+ "lung.wav", nil, sr, "WAV", "float", nrt.options, "",
+			(end + 4800) / sr, { done = true; cond.signalAll });
+		cond.waitFor(60, { done });
+		sf = SoundFile.openRead(dir +/+ "lung.wav");
+		this.assert(sf.notNil, "the render wrote the control channels");
+		if(sf.isNil) { File.deleteAll(dir); ^this };
+		data = FloatArray.newClear(sf.numFrames * sf.numChannels);
+		sf.readData(data);
+		lung = data[0, sf.numChannels ..];
+		sf.close;
+		File.deleteAll(dir);
+		this.assert(lung[inspire * block] > 0, "the breath begins from the middle of a quiet breath (%)".format(lung[inspire * block]));
+		this.assertEquals(lung[expire * block], FloatArray[measured[\volumeLung]][0], "the corrected breath is full at its end");
+		this.assert(lung[expire * block - 1] < lung[expire * block], "and not before");
+		this.assertEquals(lung[end], 0.0, "the ramp reaches rest on the speech's last sample");
+		this.assert(lung[end - 1] > 0, "and not before (% samples early)".format(end - ((expire * block .. end).detect { |i| lung[i] <= 0 } ? end)));
 	}
 
 	test_longerBreathsBeforeLongerSpeechButThePapersAreFixed {

@@ -88,13 +88,25 @@ TestBreather : BreatherTest {
 		bottom = lung.copyRange(rampStart, lung.size - 1).minItem;
 		rampEnd = (rampStart .. lung.size - 1).detect { |i| lung[i] <= (bottom + 1e-6) };
 		"sync: ramp ends at %, last voiced sample at %".format(rampEnd, lastVoiced).postln;
-		// The slew limiter adds a float32 step each sample, each rounded: over a ramp of 10^5
-		// samples that may add up to a few tenths of a percent (2.4 ms over 1.9 s measured).
-		this.assert((rampEnd - lastVoiced).abs <= max(64, 0.003 * (lastVoiced - rampStart)),
-			"the ramp ends with the speech, within a block or 0.3% of it");
+		// The ramp counts its samples (BreathPlanner.lungMessage): it ends on the speech's last
+		// voiced sample, give or take the sample the last voiced one is found at.
+		this.assert((rampEnd - lastVoiced).abs <= 64, "the ramp ends with the speech, within a block (% samples apart)".format(rampEnd - lastVoiced));
 		this.assertFloatEquals(lung[peak], group[\volume], "the lung rose to the planned volume", 0.001);
 		b.free;
 		buf.free;
+	}
+
+	// MIRROR.md: `freed` is a client's last status event, and nothing follows it (issue 24 item 14).
+	test_aClientHearsFreedLast {
+		var b = this.character(\leaver), cond = CondVar.new, heard = List.new, listener;
+		if(b.isNil) { ^this };
+		listener = OSCFunc({ |msg| heard.add(msg[1].asSymbol); cond.signalAll }, '/breather/leaver/status');
+		b.addClient(NetAddr("127.0.0.1", NetAddr.langPort));
+		b.free;
+		cond.waitFor(2, { heard.notEmpty });
+		0.3.wait;  // anything sent after it would be here by now
+		listener.free;
+		this.assertEquals(heard.asArray, [\freed], "the client heard `freed`, and nothing after it");
 	}
 
 	test_aChangeOfParametersAppliesFromTheNextGroup {

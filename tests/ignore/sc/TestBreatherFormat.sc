@@ -67,6 +67,28 @@ TestBreatherFormat : UnitTest {
 		this.assertEquals(BreatherFormat(\values).defaultPort, nil, "values has none");
 	}
 
+	// The deepest air debt: below rest, the lung, thorax, abdomen and neck are a little below 0.
+	// \breather and \values send them as they are, within the ranges MIRROR.md gives
+	// (valueSpecs); an avatar's parameters and blendshapes stay within 0..1 (issue 24 item 14).
+	test_anAirDebtStaysWithinEachFormatsRanges {
+		var specs = BreatherMapping.valueSpecs, names = BreatherMirror.valueNames;
+		var low = BreathParams(\amplitudeNeckMotion, BreathParams.specs[\amplitudeNeckMotion].maxval).lowLevel, debt;
+		debt = [BreathPlanner.maxDebt.neg, 0, 0, 0, 0, 0, 2, 0, 0, 0, 0];
+		debt[1] = debt[0] / BreatherMapping.fullBreath * low[\volumeThorax];
+		debt[2] = debt[0] / BreatherMapping.fullBreath * low[\volumeAbdomen];
+		debt[3] = debt[0] / BreatherMapping.fullBreath * low[\amplitudeNeckMotion];
+		this.assert(debt[0..3].every(_ < 0), "the frame is below rest: %".format(debt[0..3]));
+		names.do { |name, i| this.assert(specs[name].minval <= debt[i] and: { debt[i] <= specs[name].maxval },
+			"% % within its documented range %..%".format(name, debt[i], specs[name].minval, specs[name].maxval)) };
+		this.assertEquals(BreatherFormat(\breather, nil, \ada).frameMessages(1, 0, debt).first[3..], debt, "\\breather: as it is");
+		BreatherFormat(\vrchat, nil, \ada).frameMessages(1, 0, debt).do { |m|
+			this.assert(m[1].inclusivelyBetween(0, 1), "% is % (0..1)".format(m[0], m[1]))
+		};
+		BreatherFormat(\vmc, nil, \ada).frameMessages(1, 0, debt).select { |m| m[0] == '/VMC/Ext/Blend/Val' }.do { |m|
+			this.assert(m[2].inclusivelyBetween(0, 1), "blendshape % is % (0..1)".format(m[1], m[2]))
+		};
+	}
+
 	test_aClientsTableReplacesTheDefaultOne {
 		var f = BreatherFormat(\vmc, (blend: [(from: \nostril, to: "Flare", scale: 2, offset: 0.1, max: 0.2)]), \ada);
 		var msgs = f.frameMessages(1, 0, values);

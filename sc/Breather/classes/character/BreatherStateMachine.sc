@@ -65,7 +65,7 @@ BreatherStateMachine {
 		{ state == \inspiration and: { inspiration.notNil } and: { inspiration[\estimated] } } {
 			plan = BreathPlanner.groupPlan(group[\reply], host.lowLevel, groupIndex, debt);
 			if(now < (inspiration[\end] - correctionMargin)) {
-				this.sendAt(now, BreathPlanner.adjustMessages(inspiration[\plan],
+				this.sendAt(now, BreathPlanner.adjustMessages(
 					(lengthInspiration: inspiration[\end] - inspiration[\start], volumeLung: plan[\volumeLung]),
 					now - inspiration[\start], rig.ids));
 				inspiration[\level] = plan[\volumeLung];

@@ -52,9 +52,11 @@ BreatherMapping {
 			// by its own degrees.
 			bones: [(from: \thorax, to: "Chest", axis: [1, 0, 0], degrees: -2),
 				(from: \neck, to: "Neck", axis: [1, 0, 0], degrees: -1)],
-			// Avatar parameters, each 0..1 over its usual range (the neck over 0..10 degrees).
-			parameters: [(from: \lung, to: "BreatherLung", scale: 2.5), (from: \thorax, to: "BreatherThorax"),
-				(from: \abdomen, to: "BreatherAbdomen"), (from: \neck, to: "BreatherNeck", scale: 0.1),
+			// Avatar parameters, each 0..1 over its usual range (the neck over 0..10 degrees); an
+			// air debt (below rest: valueSpecs) shows as rest, 0, since an avatar's blend trees
+			// and animations take 0..1.
+			parameters: [(from: \lung, to: "BreatherLung", scale: 2.5, min: 0), (from: \thorax, to: "BreatherThorax", min: 0),
+				(from: \abdomen, to: "BreatherAbdomen", min: 0), (from: \neck, to: "BreatherNeck", scale: 0.1, min: 0),
 				(from: \nostril, to: "BreatherNostril"), (from: \mouth, to: "BreatherMouth"), (from: \jaw, to: "BreatherJaw")]
 				// The mouth for avatars made for face tracking (VRChat's own Viseme parameter
 				// cannot be set over OSC): VRCFaceTracking's Unified Expressions.

@@ -61,10 +61,10 @@ BreathPlanner {
 	// Air debt (natural styles): a group starts at most maxOnset above rest (60% VC), ends at
 	// most maxDebt below it (35% VC), and each breath pays back recoveryShare of the debt.
 	classvar <maxOnset = 0.2, <maxDebt = 0.05, <recoveryShare = 0.6;
-	// After `stop`: the lung falls back at this many VC per second (under half a second from
-	// any speech breath), and the sounds fade over stopFade s: long enough not to click,
+	// After `stop`: the lung falls back to rest in restTime s (as at 1 VC per second from the
+	// deepest breath), and the sounds fade over stopFade s: long enough not to click,
 	// short enough to sound like a cut.
-	classvar <restRate = 1, <stopFade = 0.01;
+	classvar <restTime = 0.4, <stopFade = 0.01;
 	// `interrupt(\now)` and `skip` fade the sounds over interruptFade s: 20 ms, a linear fade
 	// (Env.cutoff) that is inaudible as a click on speech and breath noise (a step of at most
 	// 1/960 of the level a sample at 48 kHz) and short enough to be heard as a cut.
@@ -191,14 +191,20 @@ BreathPlanner {
 			\mouthOpen, low[\amplitudeMouthOpen]]
 	}
 
+	// The lung's next straight line: from where it is to `target`, reached `seconds` later
+	// (whole samples, counted on the server from the bundle's control block), whatever level
+	// it starts from. `more`: other controls of the control synth, in the same message.
+	*lungMessage { |ids, target, seconds ... more|
+		^[\n_set, ids[\control], \target, target, \ramp, seconds, \t_ramp, 1] ++ more
+	}
+
 	*inspirationMessages { |plan, low, ids|
 		var length = plan[\lengthInspiration];
 		var ramp = openShape * length;
 		var messages = [
-			[\n_set, ids[\control], \target, plan[\volumeLung], \up, plan[\inhaled] / length,
+			this.lungMessage(ids, plan[\volumeLung], length,
 				\openAttack, ramp[0], \openSustain, ramp[1], \openRelease, ramp[2], \t_open, 1,
-				\phase, BreatherProtocol.stateCode(\inspiration)]
-				++ this.controlSettings(low)
+				\phase, BreatherProtocol.stateCode(\inspiration), *this.controlSettings(low))
 		];
 		if(ids[\breathNode].notNil) {
 			messages = messages.add(this.breathMessage(plan, low, ids, ramp));
@@ -219,20 +225,18 @@ BreathPlanner {
 			\bright, plan[\bright], \brightFreq, BreathVariation.brightFreq]
 	}
 
-	// A correction during an inspiration begun on an estimate: reach the measured volume
-	// by the end of the inspiration, from where the lung is `elapsed` seconds in.
-	*adjustMessages { |estimate, plan, elapsed, ids|
-		var now = ((estimate[\inhaled] / estimate[\lengthInspiration] * elapsed) - estimate[\debt]).min(estimate[\volumeLung]);
-		var left = (plan[\lengthInspiration] - elapsed).max(0.01);
-		var rate = ((plan[\volumeLung] - now).abs / left).max(0.001);
-		^[[\n_set, ids[\control], \target, plan[\volumeLung], \up, rate, \down, rate]]
+	// A correction during an inspiration begun on an estimate, `elapsed` seconds into it:
+	// from where the lung is, reach the measured volume (plan's volumeLung) at the end of the
+	// inspiration (plan's lengthInspiration).
+	*adjustMessages { |plan, elapsed, ids|
+		^[this.lungMessage(ids, plan[\volumeLung], (plan[\lengthInspiration] - elapsed).max(0.01))]
 	}
 
-	// The breath out: from the onset to the debt the group leaves (natural styles) or to rest.
+	// The breath out: from the onset to the debt the group leaves (natural styles) or to rest,
+	// on the speech's last voiced sample: the ramp and the speech start in one control block.
 	*expirationMessages { |plan, ids|
-		var messages = [[\n_set, ids[\control], \target, plan[\debtAfter].neg,
-			\down, (plan[\volumeLung] + plan[\debtAfter]) / plan[\lengthSpeech],
-			\phase, BreatherProtocol.stateCode(\expiration)]];
+		var messages = [this.lungMessage(ids, plan[\debtAfter].neg, plan[\lengthSpeech],
+			\phase, BreatherProtocol.stateCode(\expiration))];
 		if(plan[\measured] and: { ids[\speechNode].notNil }) {
 			messages = messages.add([\s_new, \breatherSpeech, ids[\speechNode], 0, ids[\players],
 				\out, ids[\speechOut] ? ids[\out], \pan, ids[\pan] ? 0, \speechBus, ids[\speechBus], \buf, ids[\speechBuf],
@@ -247,13 +251,10 @@ BreathPlanner {
 	}
 
 	*tidalInMessages { |tidal, ids|
-		^[[\n_set, ids[\control], \target, tidal[\volume], \up, tidal[\volume] / tidal[\inspiration],
-			\phase, BreatherProtocol.stateCode(\idle)]]
+		^[this.lungMessage(ids, tidal[\volume], tidal[\inspiration], \phase, BreatherProtocol.stateCode(\idle))]
 	}
 
-	*tidalOutMessages { |tidal, ids|
-		^[[\n_set, ids[\control], \target, 0, \down, tidal[\volume] / tidal[\expiration]]]
-	}
+	*tidalOutMessages { |tidal, ids| ^[this.lungMessage(ids, 0, tidal[\expiration])] }
 
 	// After a stop: the sounds fade out and free themselves, the lung goes back to rest.
 	*stopMessages { |ids, fade|
@@ -315,7 +316,7 @@ BreathPlanner {
 	}
 
 	*restMessages { |ids|
-		^[[\n_set, ids[\control], \target, 0, \down, restRate, \phase, BreatherProtocol.stateCode(\idle)]]
+		^[this.lungMessage(ids, 0, restTime, \phase, BreatherProtocol.stateCode(\idle))]
 	}
 
 	*holdMessages { |ids| ^[[\n_set, ids[\control], \phase, BreatherProtocol.stateCode(\hold)]] }
