@@ -14,7 +14,7 @@ TestBreathSounds : UnitTest {
 	tearDown { ("rm -rf" + folder.shellQuote).unixCmdGetStdOut }
 
 	// A take of noise at `rate`, `channels` channels, RMS `db` dBFS in its first channel.
-	writeTake { |name, rate, db, channels = 1, seconds = 1|
+	writeTake { |name, rate, db, channels = 1, seconds = 2|
 		var file = SoundFile.new.headerFormat_("WAV").sampleFormat_("float").numChannels_(channels).sampleRate_(rate);
 		var frames = (rate * seconds).asInteger, amp = db.dbamp * 3.sqrt;  // uniform noise of RMS amp / sqrt(3)
 		file.openWrite(folder +/+ name);
@@ -65,5 +65,41 @@ TestBreathSounds : UnitTest {
 		File.delete(folder +/+ "nose.wav");
 		this.writeTake("nose.wav", 48000, -300);
 		this.assertException({ BreathSounds(folder) }, Error, "a silent take");
+	}
+
+	// A take shorter than the longest breaths loops: it is loaded, with a warning (issue 24 item 12).
+	test_aShortTakeIsLoadedWithAWarning {
+		var sounds;
+		this.writeTake("nose-short.wav", 48000, -20, 1, 0.05);
+		this.writeTake("mouth.wav", 48000, -20, 1, 2);
+		sounds = BreathSounds(folder);
+		this.assertEquals(sounds.nose.size, 1, "the short take is loaded");
+		this.assertEquals(sounds.warnings.size, 1, "with one warning: %".format(sounds.warnings));
+		this.assert(sounds.warnings.first.contains("nose-short.wav") and: { sounds.warnings.first.contains(BreathSounds.shortSeconds.asString) },
+			"that names the take and the length it falls short of: %".format(sounds.warnings.first));
+	}
+
+	// Breather.loadBreathSounds measures a folder in the background: a clock running meanwhile
+	// is never held up for more than a small share of the load (issue 24 item 12: 300 takes
+	// held the interpreter 3.2 s while a character played).
+	test_loadingAFolderKeepsTheClocksRunning {
+		var cond = CondVar.new, loaded, why, ticks = List.new, ticker, started, took, longest;
+		40.do { |i| this.writeTake("nose-%.wav".format(i), 48000, -20, 1, 2) };
+		ticker = Routine { loop { ticks.add(Main.elapsedTime); 0.01.wait } }.play(SystemClock);
+		0.05.wait;
+		started = Main.elapsedTime;
+		Breather.loadBreathSounds(folder, { |s, w| loaded = s; why = w; cond.signalAll });
+		cond.waitFor(60, { loaded.notNil or: { why.notNil } });
+		took = Main.elapsedTime - started;
+		ticker.stop;
+		this.assert(loaded.notNil, "the folder loaded (%)".format(why));
+		this.assertEquals(Breather.breathSounds, loaded, "and is the shared set");
+		longest = ticks.select { |t| t >= started }.differentiate.drop(1).maxItem ? took;
+		"loadBreathSounds: % takes in % s, the clock held up at most % s".format(loaded !? { loaded.nose.size }, took.round(0.001), longest.round(0.001)).postln;
+		this.assert(took > 0.2, "the load takes a while (% s)".format(took.round(0.001)));
+		this.assert(longest < (took / 4), "the clock kept running: held up at most % s of % s".format(longest.round(0.001), took.round(0.001)));
+		this.assertException({ Breather.loadBreathSounds(folder +/+ "nowhere") }, Error, "a missing folder throws at once");
+		Breather.loadBreathSounds(nil);
+		this.assertEquals(Breather.breathSounds, BreathSounds.default, "nil brings the default set back");
 	}
 }

@@ -76,10 +76,22 @@ Breather {
 		^BreatherRender.render(text, path, params, action, sidecarPort, style, seed, breathSounds ? BreatherTakes.defaultSounds)
 	}
 
-	// The default in-breaths (BreatherTakes.loadDefault), at once for the characters that play them.
-	*loadBreathSounds { |path|
-		var loaded = BreatherTakes.loadDefault(path);
+	// The default in-breaths (BreatherTakes.loadDefault), at once for the characters that play
+	// them. A folder is measured in the background (BreathSounds.read), so that the characters
+	// keep their time; `action` gets the BreathSounds, or nil and why not.
+	*loadBreathSounds { |path, action|
+		if(path.isKindOf(String)) {
+			^BreathSounds.read(path, { |sounds, why|
+				if(sounds.isNil) { action.value(nil, why) } { this.prShareBreathSounds(sounds, action) }
+			})
+		};
+		^this.prShareBreathSounds(path, action)
+	}
+
+	*prShareBreathSounds { |sounds, action|
+		var loaded = BreatherTakes.loadDefault(sounds);
 		all.do { |character| if(character.prUsesDefaultSounds) { character.prLoadSounds(nil) } };
+		action.value(loaded);
 		^loaded
 	}
 
