@@ -8,7 +8,7 @@
 //                  a channel each; the state comes in the same bundles as the ramps, so frames
 //                  carry it in step with the values. The lung follows the paper's linear functions:
 //                  each `t_ramp` starts a straight line from where the lung is to `target`
-//                  that ends `ramp` seconds later, counted in whole samples from the first
+//                  that ends `rampTime` seconds later, counted in whole samples from the first
 //                  sample of the bundle's control block (lengthInspiration up, lengthSpeech
 //                  down: BreathPlanner.lungMessage). Thorax, abdomen and neck are the lung scaled to their
 //                  maxima, a full speech breath being BreatherMapping.fullBreath (0.2) of
@@ -43,7 +43,7 @@
 		// An envelope segment counts its samples and ends on its target, however long: a slew
 		// limiter's float32 step, rounded at each sample, drifted by up to 0.5% of a ramp (issue
 		// 24 item 19). EnvGen truncates the segment's samples: half a sample more keeps the count.
-		var samples = (\ramp.kr(0) * SampleRate.ir).round.max(1);
+		var samples = (\rampTime.kr(0) * SampleRate.ir).round.max(1);
 		var lung = EnvGen.ar(Env([0, \target.kr(0)], [(samples + 0.5) * SampleDur.ir]), \t_ramp.tr(0));
 		var breath = lung / BreatherMapping.fullBreath;
 		var open = EnvGen.ar(Env([0, 1, 1, 0], [openAttack, openSustain, openRelease]), \t_open.tr(0));

@@ -31,11 +31,11 @@ TestBreathPlanner : UnitTest {
 			plan = this.plan(2.5);
 			inMsg = BreathPlanner.inspirationMessages(plan, low, (control: 9)).first;
 			outMsg = BreathPlanner.expirationMessages(plan, (control: 9)).first;
-			// The control synth draws a line to `target` over `ramp` s, from wherever the lung is:
+			// The control synth draws a line to `target` over `rampTime` s, from wherever the lung is:
 			// up in the inspiration, down over the speech to the debt this group leaves.
-			this.assertFloatEquals(this.at(inMsg, \ramp), plan[\lengthInspiration], "%: full at the end of the inspiration".format(style));
+			this.assertFloatEquals(this.at(inMsg, \rampTime), plan[\lengthInspiration], "%: full at the end of the inspiration".format(style));
 			this.assertFloatEquals(this.at(inMsg, \target), plan[\volumeLung], "%: up to the plan's volume".format(style));
-			this.assertFloatEquals(this.at(outMsg, \ramp), plan[\lengthSpeech], "%: at the debt level at the end of the speech".format(style));
+			this.assertFloatEquals(this.at(outMsg, \rampTime), plan[\lengthSpeech], "%: at the debt level at the end of the speech".format(style));
 			[inMsg, outMsg].do { |msg| this.assertEquals(this.at(msg, \t_ramp), 1, "%: each starts a new line".format(style)) };
 			this.assertFloatEquals(this.at(outMsg, \target), plan[\debtAfter].neg, "%: down to rest, less the debt".format(style));
 		};
@@ -90,7 +90,7 @@ TestBreathPlanner : UnitTest {
 		var measured = this.plan(6);
 		[0.1, 0.3, 0.55].do { |elapsed|
 			var msg = BreathPlanner.adjustMessages(measured, elapsed, (control: 9)).first;
-			this.assertFloatEquals(this.at(msg, \ramp), measured[\lengthInspiration] - elapsed,
+			this.assertFloatEquals(this.at(msg, \rampTime), measured[\lengthInspiration] - elapsed,
 				"corrected % s in, the lung reaches the measured volume at the inspiration's end".format(elapsed));
 			this.assertFloatEquals(this.at(msg, \target), measured[\volumeLung], "the measured volume");
 		};
@@ -138,6 +138,14 @@ TestBreathPlanner : UnitTest {
 		this.assert(lung[expire * block - 1] < lung[expire * block], "and not before");
 		this.assertEquals(lung[end], 0.0, "the ramp reaches rest on the speech's last sample");
 		this.assert(lung[end - 1] > 0, "and not before (% samples early)".format(end - ((expire * block .. end).detect { |i| lung[i] <= 0 } ? end)));
+	}
+
+	test_aBreathIsFittedToEndWhereItsSpeechMustBegin {
+		var plan = this.plan(3);
+		var length = plan[\lengthInspiration];
+		this.assertFloatEquals(BreathPlanner.fitInspiration(plan.copy, length + 0.04)[\lengthInspiration], length + 0.04, "a little longer");
+		this.assertFloatEquals(BreathPlanner.fitInspiration(plan.copy, length * 0.6)[\lengthInspiration], length * 0.6, "or shorter");
+		this.assertFloatEquals(BreathPlanner.fitInspiration(plan.copy, length * 0.4)[\lengthInspiration], length, "but not below half: it comes late");
 	}
 
 	test_longerBreathsBeforeLongerSpeechButThePapersAreFixed {

@@ -120,9 +120,13 @@ TestBreatherPlaying : BreatherTest {
 		[ada, bob].do(_.removeDependant(watcher));
 		this.assertEquals(groups.collect { |g| g[0].name }, [\asking, \answering, \asking], "in turn");
 		this.assertEquals(groups.collect(_[3]).join(" "), "Are you coming with us tonight? In a minute. Good.", "each line once");
-		gap = groups[1][1] - (groups[0][1] + groups[0][2]);
-		"converse: the answer begins % s after the question ends".format(gap.round(0.001)).postln;
-		this.assert((gap - BreatherConversation.answerGap).abs < 0.25, "about % s after the question, with an in-breath (% s)".format(BreatherConversation.answerGap, gap));
+		// Each answer's speech begins answerGap after the last speech ends, on the logical clock
+		// that the server's bundles follow: exactly, whatever its breath's estimate (issue 24 item 15).
+		groups.doAdjacentPairs { |question, answer, i|
+			gap = answer[1] - (question[1] + question[2]);
+			"converse: answer % begins % s after the question ends".format(i + 1, gap.round(0.0001)).postln;
+			this.assertFloatEquals(gap, BreatherConversation.answerGap, "answer % % s after the question (% s)".format(i + 1, BreatherConversation.answerGap, gap), 1e-6);
+		};
 		this.assertException({ Breather.converse([[ada, 42]]) }, Error, "a turn must be a character and a text");
 		this.assertException({ Breather.converse([]) }, Error, "a conversation has turns");
 	}

@@ -32,6 +32,13 @@ TestBreatherStateMachine : UnitTest {
 		this.assert(announced.isEmpty, "and nothing announced");
 	}
 
+	test_aTextsAtIsChecked {
+		this.assertEquals(BreatherStateMachine.checkAt(nil, nil), nil, "no at");
+		this.assertEquals(BreatherStateMachine.checkAt(12, nil), 12.0, "a time");
+		[\soon, "12", inf, 0/0].do { |bad| this.assertException({ BreatherStateMachine.checkAt(bad, nil) }, Error, "% is no time".format(bad)) };
+		this.assertException({ BreatherStateMachine.checkAt(12, 4.asQuant) }, Error, "not with a quant");
+	}
+
 	test_quantsAreCheckedAndGridded {
 		var clock = TempoClock(2), q;
 		this.assertEquals(BreatherStateMachine.checkQuant(nil), nil, "no quant");

@@ -185,17 +185,19 @@ Breather {
 	groupsSpoken { ^machine.groupsSpoken }
 
 	// `quant` puts the first inspiration on the grid of `clock` (BreatherStateMachine.checkQuant).
-	say { |text, quant, clock|
+	say { |text, quant, clock, at|
 		var entry;
 		this.prCheckUsable("say");
 		quant = BreatherStateMachine.checkQuant(quant);
 		clock = BreatherStateMachine.checkClock(clock);
+		at = BreatherStateMachine.checkAt(at, quant);
 		if(text.isKindOf(String).not) {
 			Error("Breather.say: give a String, not %".format(text.asCompileString)).throw
 		};
 		if(text.every(_.isSpace)) { "Breather %: nothing to say".format(name).warn; ^this };
 		entry = ledger.add(text);  // throws for a text over the sidecar's limit
 		quant !? { entry[\quant] = quant; entry[\clock] = clock };
+		at !? { entry[\at] = at };
 		machine.pump;
 	}
 

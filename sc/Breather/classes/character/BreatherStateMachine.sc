@@ -234,11 +234,36 @@ BreatherStateMachine {
 	}
 
 	// When the next inspiration may start, from `time`: on the grid of a text's quant
-	// (Breather.say) when it is the first of its text.
+	// (Breather.say) when it is the first of its text, or a breath ahead of its `at`.
 	prStartTime { |time|
-		var entry = ledger.current ?? { ledger.queue.first };
-		if(entry.isNil or: { entry[\quant].isNil } or: { entry[\offset] > 0 }) { ^time };
+		var entry = this.prFirstOfText, at;
+		if(entry.isNil) { ^time };
+		at = entry[\at];
+		if(at.notNil) { ^(at - this.prPlan(host.lowLevel)[\lengthInspiration]).max(time) };
+		if(entry[\quant].isNil) { ^time };
 		^BreatherStateMachine.gridTime(entry[\quant], entry[\clock], time)
+	}
+
+	// The text whose first group comes next, or nil when the next group is not a text's first.
+	prFirstOfText {
+		var entry = ledger.current ?? { ledger.queue.first };
+		^if(entry.notNil and: { entry[\offset] == 0 }) { entry }
+	}
+
+	// The plan of the coming breath: measured when the ledger has the group, or estimated.
+	prPlan { |low|
+		if(ledger.ready) { ^BreathPlanner.groupPlan(ledger.prefetch[\reply], low, groupIndex, debt) };
+		^BreathPlanner.estimatedPlan(low, groupIndex, debt, this.prEstimatedSyllables(low))
+	}
+
+	// A text's `at` (Breather.say): a logical time, a Number, and not with a quant. nil stays nil.
+	*checkAt { |at, quant|
+		if(at.isNil) { ^nil };
+		if(at.isNumber.not or: { at.isNaN } or: { at.abs == inf }) {
+			Error("Breather.say: at is a time in seconds (a logical time, as thisThread.seconds), not %".format(at.asCompileString)).throw
+		};
+		if(quant.notNil) { Error("Breather.say: give a quant or an at, not both").throw };
+		^at.asFloat
 	}
 
 	// A text's quant, as Patterns take it (a number of beats, [quant, phase, timingOffset] or
@@ -288,8 +313,11 @@ BreatherStateMachine {
 		breathPending = false;
 		spokenGroup = nil;
 		if(estimated) { lateGroups = lateGroups + 1 };
-		plan = if(estimated) { BreathPlanner.estimatedPlan(low, groupIndex, debt, this.prEstimatedSyllables(low)) } {
-			BreathPlanner.groupPlan(ledger.prefetch[\reply], low, groupIndex, debt)
+		plan = this.prPlan(low);
+		// A text's `at`: the breath ends there, its first voiced sample, from wherever it began
+		// (prStartTime began it a breath ahead); one begun too late keeps at least half its length.
+		this.prFirstOfText !? { |entry| entry[\at] } !? { |at|
+			BreathPlanner.fitInspiration(plan, at - time);
 		};
 		inspiration = BreathPlanner.step(plan, time).putAll((start: time, plan: plan, level: plan[\volumeLung], estimated: estimated));
 		inspiration[\end] = inspiration[\expiration];

@@ -172,6 +172,13 @@ BreathPlanner {
 		^this.groupPlan((status: "estimated", syllables: syllables ? low[\lengthUtterance]), low, index, debt)
 	}
 
+	// A breath made to last `seconds` (to end where its speech must begin), when that is at
+	// least half its planned length; otherwise it keeps its length (it comes late). Returns the plan.
+	*fitInspiration { |plan, seconds|
+		if(seconds >= (plan[\lengthInspiration] / 2)) { plan[\lengthInspiration] = seconds };
+		^plan
+	}
+
 	// Where a plan falls in time when its inspiration begins at `time`: the one timeline
 	// step of both players. A held breath moves the `expiration` later.
 	*step { |plan, time, expiration|
@@ -195,7 +202,7 @@ BreathPlanner {
 	// (whole samples, counted on the server from the bundle's control block), whatever level
 	// it starts from. `more`: other controls of the control synth, in the same message.
 	*lungMessage { |ids, target, seconds ... more|
-		^[\n_set, ids[\control], \target, target, \ramp, seconds, \t_ramp, 1] ++ more
+		^[\n_set, ids[\control], \target, target, \rampTime, seconds, \t_ramp, 1] ++ more
 	}
 
 	*inspirationMessages { |plan, low, ids|

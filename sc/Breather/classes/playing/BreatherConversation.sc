@@ -5,11 +5,11 @@ BreatherConversation: characters taking turns, each breathing in before it answe
 order. People breathe in before an answer while the other still speaks, and the answer
 comes a moment after the question ends: 576 ms after it, as the median, when there is an
 in-breath (Torreira et al. 2015; 100 ms without). So when a speaker's last breath group
-begins, the one who answers is told to speak at the time that puts its first voiced sample
-`answerGap` after the speaker's last one: its `say` comes its `lead` (Breather.lead) plus its first
-inspiration ahead of that, the inspiration estimated from the length of its text (the
-sidecar has not measured it yet, so the gap is right to within the breath's variation). An answerer not yet ready (a longer previous
-turn in its own queue) just answers when it can. `overlap` (seconds, default 0) makes
+begins, the one who answers is told to speak `at` (Breather.say) the time that puts its first
+voiced sample `answerGap` after the speaker's last one: its `say` comes its `lead` and an
+estimated breath ahead, and the breath is fitted to end there, so the gap is exact (on the
+logical clock, and so on the server's samples) whatever the estimate and the breath's variation. An answerer not yet ready (a longer
+previous turn in its own queue) just answers when it can. `overlap` (seconds, default 0) makes
 answers come that much earlier, into the end of the question. The characters should mirror
 to the same clients (addClient on each) for an animation to see the whole exchange.
 Offline, BreatherDialogue (`breather render --dialogue`) follows the same rule, `answerSpeech`.
@@ -46,13 +46,14 @@ BreatherConversation {
 		finished = true;
 	}
 
-	// Say turn i now, and watch for its last group to time the next one.
-	prSay { |i|
+	// Say turn i now (its speech `at` a time, or as soon as it can), and watch for its last
+	// group to time the next one.
+	prSay { |i, at|
 		var character = turns[i][0], text = turns[i][1];
 		index = i;
 		this.prUnwatch;
 		if(i + 1 >= turns.size) {
-			character.say(text);
+			character.say(text, at: at);
 			finished = true;
 			onDone.value(this);
 			^this
@@ -65,24 +66,22 @@ BreatherConversation {
 			}
 		};
 		character.addDependant(watcher);
-		character.say(text);
+		character.say(text, at: at);
 	}
 
 	// The last group of the speaker began: its speech ends at epoch + time + duration (logical).
+	// The answer is said its lead and estimated breath ahead, so that quiet breathing goes on
+	// until then; its `at` makes the breath end on time whatever the estimate.
 	prAnswer { |i, speaker, group|
 		var answerer = turns[i][0];
 		var speechEnd = speaker.epoch + group[\time] + group[\duration];
-		var lead = answerer.lead + this.firstInspiration(answerer, turns[i][1]);
-		var when = this.class.answerSpeech(speechEnd, overlap) - lead;
+		var at = this.class.answerSpeech(speechEnd, overlap);
+		var when = at - answerer.lead - this.firstInspiration(answerer, turns[i][1]);
 		SystemClock.schedAbs(when.max(Main.elapsedTime), {
-			if(finished.not and: { answerer.freed.not }) { this.prSay(i) };
+			if(finished.not and: { answerer.freed.not }) { this.prSay(i, at) };
 			nil
 		});
 	}
-
-	// The timing rule of an answer, live and offline (BreatherDialogue): its first voiced
-	// sample comes `answerGap` after the question's last one (`speechEnd`), `overlap` s earlier.
-	*answerSpeech { |speechEnd, overlap = 0| ^speechEnd + answerGap - overlap }
 
 	// How long the answerer's first breath will be, before the sidecar has measured it: sized
 	// (BreathPlanner.lengthInspiration) for the speech of its first group, estimated from
@@ -92,6 +91,10 @@ BreatherConversation {
 		var syllables = (text.size / charsPerSyllable).min(low[\lengthUtterance]);
 		^BreathPlanner.lengthInspiration(BreathPlanner.estimatedSpeech(syllables, low), low)
 	}
+
+	// The timing rule of an answer, live and offline (BreatherDialogue): its first voiced
+	// sample comes `answerGap` after the question's last one (`speechEnd`), `overlap` s earlier.
+	*answerSpeech { |speechEnd, overlap = 0| ^speechEnd + answerGap - overlap }
 
 	prUnwatch {
 		watched !? { watched.removeDependant(watcher) };
