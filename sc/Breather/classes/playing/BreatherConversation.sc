@@ -8,8 +8,9 @@ in-breath (Torreira et al. 2015; 100 ms without). So when a speaker's last breat
 begins, the one who answers is told to speak `at` (Breather.say) the time that puts its first
 voiced sample `answerGap` after the speaker's last one: its `say` comes its `lead` and an
 estimated breath ahead, and the breath is fitted to end there, so the gap is exact (on the
-logical clock, and so on the server's samples) whatever the estimate and the breath's variation. An answerer not yet ready (a longer
-previous turn in its own queue) just answers when it can. `overlap` (seconds, default 0) makes
+logical clock, and so on the server's samples) whatever the estimate and the breath's
+variation. An answerer not yet ready (a longer previous turn in its own queue) just answers
+when it can. `overlap` (seconds, default 0) makes
 answers come that much earlier, into the end of the question. The characters should mirror
 to the same clients (addClient on each) for an animation to see the whole exchange.
 Offline, BreatherDialogue (`breather render --dialogue`) follows the same rule, `answerSpeech`.
@@ -83,6 +84,10 @@ BreatherConversation {
 		});
 	}
 
+	// The timing rule of an answer, live and offline (BreatherDialogue): its first voiced
+	// sample comes `answerGap` after the question's last one (`speechEnd`), `overlap` s earlier.
+	*answerSpeech { |speechEnd, overlap = 0| ^speechEnd + answerGap - overlap }
+
 	// How long the answerer's first breath will be, before the sidecar has measured it: sized
 	// (BreathPlanner.lengthInspiration) for the speech of its first group, estimated from
 	// the text's length, at most the syllable budget.
@@ -91,10 +96,6 @@ BreatherConversation {
 		var syllables = (text.size / charsPerSyllable).min(low[\lengthUtterance]);
 		^BreathPlanner.lengthInspiration(BreathPlanner.estimatedSpeech(syllables, low), low)
 	}
-
-	// The timing rule of an answer, live and offline (BreatherDialogue): its first voiced
-	// sample comes `answerGap` after the question's last one (`speechEnd`), `overlap` s earlier.
-	*answerSpeech { |speechEnd, overlap = 0| ^speechEnd + answerGap - overlap }
 
 	prUnwatch {
 		watched !? { watched.removeDependant(watcher) };
