@@ -65,7 +65,7 @@ def test_a_render_writes_the_four_files(rendered):
 @pytest.mark.sclang
 @pytest.mark.tts
 def test_speech_starts_exactly_on_its_expiration(rendered, facts):
-    """0 samples off: the first voiced sample of each group is the first sample of its ramp."""
+    """0 samples off: the first voiced sample of each group is the first sample of its ramp, the last its end."""
     stems, rate = soundfile.read(str(rendered / "line-stems.wav"), dtype="float32", always_2d=True)
     lung, speech = stems[:, 2], stems[:, 3]
     threshold = 0.01 * 0.7 * 0.999  # -40 dBFS in the file, times the playback gain
@@ -73,16 +73,18 @@ def test_speech_starts_exactly_on_its_expiration(rendered, facts):
         expected = round(b["speech_start"] * rate)
         window = slice(expected - 2400, expected + 2400)
         voiced = np.flatnonzero(np.abs(speech[window]) >= threshold)[0] + window.start
-        falling = np.flatnonzero(np.diff(lung[window]) < 0)[0] + window.start + 1
+        # The ramp is a line from its first sample, at the level it starts from, so its first
+        # step down is the sample after.
+        ramp_start = np.flatnonzero(np.diff(lung[window]) < 0)[0] + window.start
         assert voiced == expected, (b["text"], voiced - expected)
-        assert falling == expected, (b["text"], falling - expected)
-        # The ramp reaches its bottom (rest, less any air debt the group leaves) when the
-        # speech ends, within a block's fall: still falling a block before, and lower
-        # nowhere in the next 0.1 s (the next inspiration or quiet breathing rises from it).
+        assert ramp_start == expected, (b["text"], ramp_start - expected)
+        # The ramp counts its samples: it reaches its bottom (rest, less any air debt the group
+        # leaves) when the speech ends, give or take the rounding of the two times to samples,
+        # and goes lower nowhere in the next 0.1 s (the next breath rises from it).
         end = round(b["speech_end"] * rate)
-        one_block = b["volume"] / (b["speech_end"] - b["speech_start"]) * 64 / rate
-        bottom = lung[end:end + rate // 10].min()
-        assert lung[end - 64] > lung[end] and lung[end] <= bottom + one_block + 1e-6, (lung[end], bottom, one_block)
+        bottom = lung[end - 64:end + rate // 10].min()
+        reached = np.flatnonzero(lung[end - 64:] <= bottom)[0] + end - 64
+        assert abs(reached - end) <= 1, (b["text"], reached - end)
         assert bottom >= -facts["maxDebt"] - 1e-6, "never below 35 % VC (BreathPlanner.maxDebt)"
 
 
