@@ -76,10 +76,22 @@ Breather {
 		^BreatherRender.render(text, path, params, action, sidecarPort, style, seed, breathSounds ? BreatherTakes.defaultSounds)
 	}
 
-	// The default in-breaths (BreatherTakes.loadDefault), at once for the characters that play them.
-	*loadBreathSounds { |path|
-		var loaded = BreatherTakes.loadDefault(path);
+	// The default in-breaths (BreatherTakes.loadDefault), at once for the characters that play
+	// them. A folder is measured in the background (BreathSounds.read), so that the characters
+	// keep their time; `action` gets the BreathSounds, or nil and why not.
+	*loadBreathSounds { |path, action|
+		if(path.isKindOf(String)) {
+			^BreathSounds.read(path, { |sounds, why|
+				if(sounds.isNil) { action.value(nil, why) } { this.prShareBreathSounds(sounds, action) }
+			})
+		};
+		^this.prShareBreathSounds(path, action)
+	}
+
+	*prShareBreathSounds { |sounds, action|
+		var loaded = BreatherTakes.loadDefault(sounds);
 		all.do { |character| if(character.prUsesDefaultSounds) { character.prLoadSounds(nil) } };
+		action.value(loaded);
 		^loaded
 	}
 
@@ -173,17 +185,19 @@ Breather {
 	groupsSpoken { ^machine.groupsSpoken }
 
 	// `quant` puts the first inspiration on the grid of `clock` (BreatherStateMachine.checkQuant).
-	say { |text, quant, clock|
+	say { |text, quant, clock, at|
 		var entry;
 		this.prCheckUsable("say");
 		quant = BreatherStateMachine.checkQuant(quant);
 		clock = BreatherStateMachine.checkClock(clock);
+		at = BreatherStateMachine.checkAt(at, quant);
 		if(text.isKindOf(String).not) {
 			Error("Breather.say: give a String, not %".format(text.asCompileString)).throw
 		};
 		if(text.every(_.isSpace)) { "Breather %: nothing to say".format(name).warn; ^this };
 		entry = ledger.add(text);  // throws for a text over the sidecar's limit
 		quant !? { entry[\quant] = quant; entry[\clock] = clock };
+		at !? { entry[\at] = at };
 		machine.pump;
 	}
 
