@@ -120,19 +120,20 @@ def test_vmc_and_vrchat_send_no_breather_events(mirrored):
         assert not [r for r in mirrored.of(client) if r.address.startswith("/breather/")], client
 
 
-def test_vrchat_sends_avatar_parameters_within_minus_one_to_one(mirrored, facts):
-    table = {"BreatherLung": ("lung", 2.5), "BreatherThorax": ("thorax", 1), "BreatherAbdomen": ("abdomen", 1),
-             "BreatherNeck": ("neck", 0.1), "BreatherNostril": ("nostril", 1), "BreatherMouth": ("mouth", 1),
-             "BreatherJaw": ("jaw", 1), "FT/v2/JawOpen": ("jaw", 1)}
+def test_vrchat_sends_avatar_parameters_within_their_ranges(mirrored, facts):
+    # (value, scale, least): the body's parameters stop at 0, air debt shown as rest (MIRROR.md).
+    table = {"BreatherLung": ("lung", 2.5, 0), "BreatherThorax": ("thorax", 1, 0), "BreatherAbdomen": ("abdomen", 1, 0),
+             "BreatherNeck": ("neck", 0.1, 0), "BreatherNostril": ("nostril", 1, -1), "BreatherMouth": ("mouth", 1, -1),
+             "BreatherJaw": ("jaw", 1, -1), "FT/v2/JawOpen": ("jaw", 1, -1)}
     shapes = [e for e in facts["tables"]["parameters"] if "weights" in e]
     assert [e["to"] for e in shapes] == ["FT/v2/MouthClosed", "FT/v2/LipFunnel", "FT/v2/LipPucker",
                                          "FT/v2/MouthStretchLeft", "FT/v2/MouthStretchRight", "FT/v2/LipSuckLower"]
     for values, messages in matched(mirrored, "vrchat"):
         names = [*table, *(e["to"] for e in shapes)]
         assert [m.address for m in messages] == [VRCHAT_PARAMETERS + name for name in names]
-        for m, (value, scale) in zip(messages, table.values(), strict=False):
+        for m, (value, scale, least) in zip(messages, table.values(), strict=False):
             (x,) = m.params
-            assert -1 <= x <= 1 and x == pytest.approx(clip(values[value] * scale, -1, 1), abs=F32)
+            assert least <= x <= 1 and x == pytest.approx(clip(values[value] * scale, least, 1), abs=F32)
         got = {m.address.removeprefix(VRCHAT_PARAMETERS): m.params[0] for m in messages}
         assert_mouth_shapes(shapes, got, values)
 
