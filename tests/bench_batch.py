@@ -26,7 +26,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import soundfile
+
 HERE = Path(__file__).parent
+GOAL = 120.0  # issue 23: audio over wall time on 200 one-sentence lines, 2 workers, --no-plot
 BREATHER = shutil.which("breather", path=str(Path(sys.executable).parent)) or "breather"
 
 
@@ -38,7 +41,8 @@ def short_lines(count: int) -> list[tuple[str, str]]:
     return [(f"line-{i:05d}", f"{sentences[i % len(sentences)]} Line {i}.") for i in range(count)]
 
 
-def run_batch(lines: list[tuple[str, str]], extra: list[str]) -> float:
+def run_batch(lines: list[tuple[str, str]], extra: list[str]) -> tuple[float, float]:
+    """The wall time of a batch of the lines, and the seconds of audio it rendered."""
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / "lines.csv"
         with open(source, "w", newline="", encoding="utf-8") as f:
@@ -52,7 +56,8 @@ def run_batch(lines: list[tuple[str, str]], extra: list[str]) -> float:
         wall = time.perf_counter() - started
         if result.returncode != 0:
             raise SystemExit(f"batch failed: {result.stderr}")
-    return wall
+        audio = sum(soundfile.info(str(take)).duration for take in (Path(tmp) / "out").glob("*.wav"))
+    return wall, audio
 
 
 def main() -> None:
@@ -62,11 +67,12 @@ def main() -> None:
     print(f"{count} lines, {cores} cores")
     base = None
     for workers in dict.fromkeys([1, 2, cores]):
-        wall = run_batch(lines, ["--workers", str(workers)])
+        wall, audio = run_batch(lines, ["--workers", str(workers)])
         speed = count / wall
         base = base or speed
-        print(f"{workers} worker(s): {wall:.1f} s, {speed:.2f} lines/s, efficiency {speed / base / workers:.0%}",
-              flush=True)
+        print(f"{workers} worker(s): {wall:.1f} s, {speed:.2f} lines/s, efficiency {speed / base / workers:.0%}; "
+              f"{audio:.0f} s of audio, {audio / wall:.1f}x real time (goal with 2 workers: >= {GOAL:g}x); "
+              f"{workers * wall / count:.3f} s of a worker's time a line", flush=True)
     if "--dask" in sys.argv:
         from distributed import LocalCluster
 

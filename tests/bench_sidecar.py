@@ -7,7 +7,8 @@ the round trip for groups of 10 to 20 syllables, and the p99 as a share of the d
 inspiration (0.6 s: BreathParams' default capacityLung of 60, by Equation 1), the time a
 prefetch has to hide it. Then the CPU time per group of the sidecar's own process (OSC, placing,
 measuring, the cache, the pipes to its TTS workers; goal <= 1.2 ms, issue 23) and of its TTS
-worker processes (the synthesis), over every group asked for.
+worker processes (the synthesis), over every group of the 20-minute text (benchtext) asked for
+in turn, from when the sidecar has warmed up.
 Run: .venv/bin/python tests/bench_sidecar.py [GROUPS]
 """
 
@@ -45,6 +46,7 @@ def ask_in_turn(text: str, wanted: int) -> tuple[list[float], set[str], int, tup
         try:
             expect(TextOk, client.load_text("bench", data))
             own = psutil.Process(car.proc.pid)
+            settle(own)
             before = cpu_seconds(own)
             latencies: list[float] = []
             offset, statuses, asked = 0, set(), 0
@@ -77,6 +79,19 @@ def main(wanted: int = 240) -> None:
     print(f"the 20-minute text, every group in turn ({asked}, statuses: {', '.join(sorted(statuses))}): CPU per "
           f"group {own / asked * 1000:.2f} ms in the sidecar's process (goal <= 1.2 ms), "
           f"{workers / asked * 1000:.2f} ms in its TTS workers")
+
+
+def settle(process: psutil.Process, limit: float = 15.0) -> None:
+    """Wait until the sidecar has warmed up (its imports, the syllable dictionary, the TTS
+    workers' start: work done once, not per group): until its processes are idle for 0.2 s."""
+    deadline = time.monotonic() + limit
+    last = sum(cpu_seconds(process))
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        now = sum(cpu_seconds(process))
+        if now - last < 0.002:
+            return
+        last = now
 
 
 def cpu_seconds(process: psutil.Process) -> tuple[float, float]:
