@@ -423,6 +423,9 @@ MIRROR_EVENTS: dict[str, tuple[tuple[str, str], ...]] = {
 }
 # /breather/<name>/interrupted (Breather.interrupt, sent at once): what was left unspoken of a text.
 MIRROR_INTERRUPTED: tuple[tuple[str, str], ...] = (("textId", "s"), ("offset", "i"), ("remainder", "s"))
+# /breather/<name>/cut (the server died while a group was spoken, sent at once): the text's first byte not
+# heard, from which it is spoken again after the boot, and the cut group's words from there.
+MIRROR_CUT: tuple[tuple[str, str], ...] = (("textId", "s"), ("offset", "i"), ("unsaid", "s"))
 # A client on 127.0.0.1 sends /breather/<name>/handshake [replyPort:i] to sclang and gets
 # /breather/<name>/handshake/reply name:s rate:f busIndex:i count:i, then `count` value names.
 MIRROR_HANDSHAKE = "handshake"
@@ -440,7 +443,7 @@ def mirror_address(name: str, suffix: str) -> str:
 MIRROR_FORMATS: tuple[str, ...] = ("breather", "values", "vmc", "vrchat")
 MIRROR_DEFAULT_PORTS: dict[str, int] = {"vmc": 39539, "vrchat": 9000}
 MIRROR_FORMAT_EVENTS: dict[str, tuple[str, ...]] = {
-    "breather": ("state", "group", "status", "interrupted"), "values": ("group", "status", "interrupted"),
+    "breather": ("state", "group", "status", "interrupted", "cut"), "values": ("group", "status", "interrupted", "cut"),
     "vmc": (), "vrchat": ()}
 VMC_BLEND_VAL = "/VMC/Ext/Blend/Val"  # name:s value:f
 VMC_BLEND_APPLY = "/VMC/Ext/Blend/Apply"

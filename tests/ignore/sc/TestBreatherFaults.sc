@@ -151,6 +151,66 @@ TestBreatherFaults : BreatherTest {
 		BreatherTestSupport.quitServer(other);
 	}
 
+	// Killed (SIGKILL) most of the way through a long group, the server takes the group's
+	// buffer with it: after the boot the text goes on from the first word it had not played
+	// whole when it was last heard (its mirror's last frame), and the cut is reported.
+	test_aServerCrashMidGroupSpeaksItsRestAgain {
+		var other, b, seen, cond = CondVar.new, cuts = List.new, first, killed = false, lastFrame, frameWatch, heard, atBoot;
+		var after, words, expected;
+		var text = "This first breath group runs on for a good five seconds with many short words in it "
+			"so that the server dies in the middle of it. Then a second one ends the text.";
+		other = BreatherTestSupport.bootPrivateServer(\breatherTestCut);
+		if(other.isNil) { ^this.failed(thisMethod, "no server") };
+		b = this.character(other, \cutter, port, BreathParams(\lengthUtterance, 40));
+		if(b.isNil) { ^BreatherTestSupport.quitServer(other) };
+		seen = this.watch(b, cond);
+		// The frames' times (since the epoch) say how far the server played.
+		frameWatch = { |who, what, counter, time| if(what == \frame) { lastFrame = time } };
+		b.mirror.addDependant(frameWatch);
+		b.addDependant({ |who, what, report|
+			if(what == \cut) { cuts.add(report) };
+			if(what == \group and: { first.isNil }) {
+				first = report.copy;
+				// 70% of the speech heard: the server plays the group from its time + latency.
+				SystemClock.schedAbs(b.epoch + first[\time] + b.latency + (0.7 * first[\duration]), {
+					killed = true;
+					thisProcess.platform.killProcessByID(other.pid);
+					cond.signalAll;
+					nil
+				});
+			};
+		});
+		b.say(text);
+		cond.waitFor(40, { killed });
+		this.assert(killed, "the server was killed mid-group");
+		if(killed.not) { b.free; ^BreatherTestSupport.quitServer(other) };
+		cond.waitFor(15, { b.status == \offline });
+		this.assertEquals(b.status, \offline, "the character knows");
+		heard = lastFrame;
+		b.mirror.removeDependant(frameWatch);
+		atBoot = seen[\groups].size;
+		other.boot;
+		cond.waitFor(90, { b.ready and: { b.speaking.not } and: { b.state == \idle } });
+		after = seen[\groups].copyToEnd(atBoot);
+		words = BreathPlanner.wordEnds(text, first[\start], first[\end], first[\duration]);
+		expected = (words.reverse.detect { |w| w[1] <= (heard - first[\time]) } ?? { [first[\start]] })[0];
+		"crash mid-group: group % to %, heard to % s of % s, cut at %".format(first[\start], first[\end],
+			(heard - first[\time]).round(0.01), first[\duration].round(0.01), cuts.collect(_[\offset])).postln;
+		this.assert(expected > first[\start] and: { expected < first[\end] }, "the server died with words of the group heard and unheard");
+		this.assertEquals(cuts.size, 1, "the cut was reported, once");
+		cuts.first !? { |cut|
+			this.assertEquals(cut[\textId], first[\textId], "for the text being spoken");
+			this.assertEquals(cut[\offset], expected, "from the first word not heard whole");
+			this.assertEquals(cut[\unsaid], text.copyRange(expected, first[\end] - 1), "with the group's unsaid words");
+		};
+		this.assert(after.notEmpty and: { after.first[\start] == expected },
+			"after the boot the text goes on from that word (%)".format(after.collect(_[\start])));
+		this.assertEquals(b.history.first[\end], expected, "the record of the cut group ends there");
+		this.assertEquals(BreatherTestSupport.joinGroups(seen[\groups]), text, "no word lost or said twice");
+		b.free;
+		BreatherTestSupport.quitServer(other);
+	}
+
 	test_stopFadesInsteadOfClicking {
 		var b = this.character(server, \stopper, port), cond = CondVar.new, buf, recorder, data, end, peak, playing, worst;
 		var fade = (BreathPlanner.stopFade * server.sampleRate).asInteger;

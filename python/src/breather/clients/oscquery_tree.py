@@ -30,6 +30,7 @@ from typing import Any
 
 from breather.clients.mirror import NAME
 from breather.protocol import (
+    MIRROR_CUT,
     MIRROR_EVENTS,
     MIRROR_FORMAT_EVENTS,
     MIRROR_FORMATS,
@@ -283,9 +284,10 @@ def _fields_method(path: str, kind: str, fields: tuple[tuple[str, str], ...], va
 
 
 def _events(d: Description) -> list[Node]:
-    fields = {**MIRROR_EVENTS, "interrupted": MIRROR_INTERRUPTED}
+    fields = {**MIRROR_EVENTS, "interrupted": MIRROR_INTERRUPTED, "cut": MIRROR_CUT}
     texts = {"state": "the breathing state, at its time", "group": "a breath group's subtitle, when its speech starts",
-             "status": "the character's status", "interrupted": "what `interrupt` left unspoken of a text"}
+             "status": "the character's status", "interrupted": "what `interrupt` left unspoken of a text",
+             "cut": "what a lost server cut of a text, spoken again after the boot"}
     return [_fields_method(mirror_address(d.name, kind), kind, fields[kind], d.values, texts[kind])
             for kind in MIRROR_FORMAT_EVENTS[d.format]]
 

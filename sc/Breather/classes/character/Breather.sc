@@ -365,6 +365,9 @@ Breather {
 
 	lifeChanged { |status| this.announce(\status, [status, machine.now - (this.epoch ? machine.now)], 0, status) }
 
+	// The server died in a group: what it cut (BreatherLedger.cutReport) is spoken again after the boot.
+	lifeCut { |report| this.announce(\cut, [report[\textId], report[\offset], report[\unsaid]], 0, report) }
+
 	// To the mirror's clients (`mirrorArgs`, `delay` s from now) and to the dependants (`changedArgs`).
 	announce { |what, mirrorArgs, delay ... changedArgs|
 		mirror.sendEvent(what.asString, mirrorArgs, delay);

@@ -9,8 +9,8 @@ calls `onReady` with the group (and tells its dependants \sent when the sidecar 
 text): the character (Breather) decides when it is breathed and
 spoken, and calls `spoken` when its expiration begins. A text the sidecar refuses is
 dropped with an error and `onDropped` is called. Because the offsets are kept here, a
-sidecar or a server that dies and comes back resumes at the first group not yet spoken:
-nothing is lost or doubled.
+sidecar or a server that dies and comes back resumes at the first group not yet spoken, or
+(`resume`) at the first word of a group the server died in: nothing is lost or doubled.
 
 A group is an Event: entry (its text), offset (where it was asked from), args (the
 request's arguments), reply (the sidecar's answer, an Event), buffer, ready.
@@ -111,7 +111,7 @@ BreatherLedger {
 
 	// Nothing more to say: the texts go, and the sidecar may forget them.
 	clear {
-		this.entries.do { |entry| sidecar.forget(entry[\id]) };
+		this.entries.do { |entry| entry[\dropped] = true; sidecar.forget(entry[\id]) };
 		queue.clear;
 		current = nil;
 		this.dropPrefetch;
@@ -120,6 +120,7 @@ BreatherLedger {
 	// A text that is not to be spoken further (Breather.interrupt): it goes from the queue,
 	// the sidecar forgets it, and the next text's group is asked for.
 	dropText { |entry|
+		entry[\dropped] = true;
 		queue.remove(entry);
 		if(prefetch.notNil and: { prefetch[\entry] === entry }) { this.dropPrefetch };
 		if(current === entry) { current = nil };
@@ -147,7 +148,7 @@ BreatherLedger {
 	// The texts not yet begun go (Breather.clear); the one being spoken stays. Returns them.
 	clearQueue {
 		var dropped = queue.asArray;
-		dropped.do { |entry| sidecar.forget(entry[\id]) };
+		dropped.do { |entry| entry[\dropped] = true; sidecar.forget(entry[\id]) };
 		queue.clear;
 		^dropped
 	}
@@ -187,6 +188,40 @@ BreatherLedger {
 		prefetch !? { |p| p[\buffer] = nil; p[\track] = nil; p[\entry][\requested] = p[\offset] };
 		prefetch = nil;
 		buffers.clear;
+	}
+
+	// The server died while groups were spoken (BreatherStateMachine.serverLost): each cut is
+	// [entry, offset, end], the first byte of `entry` not heard and the end of the group it
+	// was in, in the order they were spoken, of texts not dropped. Each text is spoken again
+	// from its first cut, ahead of the texts not begun. Call after `serverLost`. Returns a
+	// report (cutReport) for each text resumed. `time`: when the server was last heard.
+	resume { |cuts, time|
+		var resumed = List.new, reports = List.new, rest;
+		cuts.do { |cut|
+			var entry = cut[0], report = reports.detect { |r| r[\textId] == entry[\id] };
+			if(report.isNil) {
+				// A finished text was forgotten by the sidecar: it is handed over again.
+				if(entry[\offset] >= entry[\size]) { entry[\sent] = false };
+				entry[\offset] = cut[1];
+				entry[\requested] = cut[1];
+				resumed.add(entry);
+				reports.add(this.class.cutReport(entry, cut[1], cut[2], time));
+			} {
+				report[\unsaid] = entry[\string].copyRange(report[\offset], cut[2] - 1);
+			};
+		};
+		if(resumed.isEmpty) { ^[] };
+		rest = this.entries.reject { |entry| resumed.includes(entry) };
+		current = resumed.first;
+		queue = List.newFrom(resumed.drop(1) ++ rest);
+		^reports.asArray
+	}
+
+	// What a lost server cut of `entry` (an Event: textId, text, offset, unsaid, time): it is
+	// spoken again from byte `offset`; `unsaid` runs to `end`, the end of the cut group.
+	*cutReport { |entry, offset, end, time|
+		^(textId: entry[\id], text: entry[\string], offset: offset, unsaid: entry[\string].copyRange(offset, end - 1),
+			time: time)
 	}
 
 	// After Cmd-.: the nodes are gone, so the buffers may go now.
@@ -283,6 +318,7 @@ BreatherLedger {
 	// A text that no sidecar will take: say so, and go on with the next.
 	prDrop { |entry, why|
 		"Breather %: %; dropped the rest of the text (from byte %)".format(name, why, entry[\offset]).error;
+		entry[\dropped] = true;
 		queue.remove(entry);
 		sidecar.forget(entry[\id]);
 		if(current === entry) {

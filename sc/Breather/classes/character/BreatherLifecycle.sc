@@ -64,6 +64,7 @@ BreatherLifecycle {
 	}
 
 	doOnServerQuit {
+		var cuts;
 		if(this.freed) { ^this };
 		this.prRemoveHooks;
 		character.machine.reset;
@@ -71,6 +72,9 @@ BreatherLifecycle {
 		character.rig.forget;
 		// The group being fetched was not spoken: it is asked for again after the boot.
 		character.ledger.serverLost;
+		// Nor was the end of one the server died in: it is spoken again from the word it cut.
+		cuts = character.machine.serverLost(character.mirror.heardUntil);
+		cuts.do { |report| character.lifeCut(report) };
 		this.prSet(\offline);
 		ServerBoot.add(this, server);
 	}

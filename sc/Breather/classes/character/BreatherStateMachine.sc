@@ -38,13 +38,20 @@ BreatherStateMachine {
 	// Speech buffers, breath samples and nodes are freed this long after the server is done
 	// with them (beyond `latency`): a margin for the server's own scheduling.
 	classvar <freeMargin = 0.2;
+	// Groups whose speech ended at most this long ago may not have been heard yet when the
+	// server is found gone (ServerQuit comes seconds after it died): they are kept in `recent`.
+	classvar <recentSeconds = 10;
 	var <server, <rig, <ledger, <host, <state = \idle, inspiration, breathPending = false, generation = 0, groupIndex = 0, <debt = 0;
 	var <holds = 0, <lateGroups = 0, <groupsSpoken = 0;
 	// The group being spoken (or whose pause is running): group, time (its expiration),
 	// plan, event (its record in the history), words (BreathPlanner.wordEnds).
 	var <spokenGroup;
+	// The groups spoken lately (as spokenGroup), oldest first: what a lost server may have cut.
+	var <recent;
 
-	*new { |server, rig, ledger, host| ^super.newCopyArgs(server, rig, ledger, host) }
+	*new { |server, rig, ledger, host| ^super.newCopyArgs(server, rig, ledger, host).init }
+
+	init { recent = List.new }
 
 	latency { ^host.latency }
 
@@ -97,6 +104,27 @@ BreatherStateMachine {
 		inspiration = nil;
 		breathPending = false;
 		spokenGroup = nil;
+	}
+
+	// The server died (call after `reset` and BreatherLedger.serverLost). `heardUntil` is the
+	// logical time it is known to have played to (BreatherMirror.heardUntil; nil: not known).
+	// Every group not heard to its end is spoken again from the first word not heard whole
+	// (its record in the history ends there, marked `cut`). Returns the ledger's reports
+	// (BreatherLedger.cutReport), one for each text resumed.
+	serverLost { |heardUntil|
+		var cuts = List.new, heard = heardUntil ? -inf;
+		recent.do { |spoken|
+			var reply = spoken[\group][\reply], cut;
+			// A skipped group's rest, or a dropped text's (interrupt, stop), is not to be said.
+			if(spoken[\event][\skipped].isNil and: { spoken[\group][\entry][\dropped].isNil }
+				and: { heard < (spoken[\time] + spoken[\plan][\lengthSpeech]) }) {
+				cut = BreathPlanner.cutAt(spoken[\words], heard - spoken[\time], \now, reply[\start])[0];
+				this.prAmend(spoken, cut, \cut);
+				cuts.add([spoken[\group][\entry], cut, reply[\end]]);
+			};
+		};
+		recent.clear;
+		^ledger.resume(cuts, heardUntil !? { heardUntil - (host.epoch ? 0) })
 	}
 
 	// Breather.interrupt: the text being spoken (or breathed for) stops \now (a fade of
@@ -358,6 +386,7 @@ BreatherStateMachine {
 		spokenGroup = (group: group, time: time, plan: plan,
 			words: BreathPlanner.wordEnds(group[\entry][\string], reply[\start], reply[\end], plan[\lengthSpeech]));
 		spokenGroup[\event] = this.prAnnounceGroup(group, time, plan);
+		recent = recent.reject { |g| (g[\time] + g[\plan][\lengthSpeech]) < (time - recentSeconds) }.add(spokenGroup);
 		// Free the buffer once the server has played it to its end.
 		[buf, track].do { |b| b !? { ledger.releaseBuffer(b, time + this.latency + (reply[\duration] - reply[\speechStart]) + freeMargin) } };
 		this.prAt(BreathPlanner.step(plan, plan[\inspirationStart], time)[\end], { |t|

@@ -3,9 +3,9 @@ BreatherFormat: what one client of the mirror gets, and in which words.
 
 A client has one format, made for one character:
 - \breather (the default): /breather/<name>/frame counter time lung thorax abdomen neck
-  nostril mouth state, and the events state, group, status and interrupted.
+  nostril mouth state, and the events state, group, status, interrupted and cut.
 - \values: one address per value, /breather/<name>/lung f and so on, for TouchDesigner, Max
-  or Open Stage Control; and the group, status and interrupted events (the state is a value).
+  or Open Stage Control; and the group, status, interrupted and cut events (the state is a value).
 - \vmc: the VMC protocol (VSeeFace, Warudo, VNyan, VMagicMirror, EVMC4U): per frame
   /VMC/Ext/Blend/Val name f for each blendshape, /VMC/Ext/Blend/Apply, then
   /VMC/Ext/Bone/Pos name px py pz qx qy qz qw for each bone (a unit quaternion). No events.
@@ -21,7 +21,8 @@ BreatherFormat {
 	*initClass {
 		names = #[\breather, \values, \vmc, \vrchat];
 		defaultPorts = (vmc: 39539, vrchat: 9000);
-		events = (breather: #[\state, \group, \status, \interrupted], values: #[\group, \status, \interrupted], vmc: #[], vrchat: #[]);
+		events = (breather: #[\state, \group, \status, \interrupted, \cut], values: #[\group, \status, \interrupted, \cut],
+			vmc: #[], vrchat: #[]);
 	}
 
 	// The format of a client of `character` (its name): throws an Error for an unknown format

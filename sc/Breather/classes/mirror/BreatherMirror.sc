@@ -31,6 +31,9 @@ BreatherMirror {
 	// The time frames and events count from (logical time), and the latency of the bundles.
 	var <>epoch = 0, <>latency = 0.2;
 	var <clock, nodeID, markTimes, nextMark = 1, firstMark = 1, markGeneration = 0;
+	// The logical time whose values the last frame carried (its time tag less the latency):
+	// how far the server is known to have played; nil before the first frame.
+	var <heardUntil;
 
 	*new { |name, server| ^super.newCopyArgs(name, server).init }
 
@@ -119,6 +122,7 @@ BreatherMirror {
 		var tag = clock.timeOf(count), time = tag - latency - epoch, delay = tag - thisThread.seconds;
 		lastCounter = counterBase + count;
 		frames = frames + 1;
+		heardUntil = tag - latency;
 		clients.do { |c| c[\addr].sendBundle(delay, *c[\format].frameMessages(lastCounter, time, values)) };
 		this.changed(\frame, lastCounter, time, values, tag);
 	}
