@@ -32,6 +32,58 @@ TestBreatherStateMachine : UnitTest {
 		this.assert(announced.isEmpty, "and nothing announced");
 	}
 
+	// A group of `entry` from `start` to `end`, spoken at logical time 100 for 2 s, in the
+	// machine's `recent`.
+	spokenGroupOf { |machine, entry, start, end|
+		var text = entry[\string].copyRange(start, end - 1);
+		var group = (group: (entry: entry, reply: (start: start, end: end)), time: 100, plan: (lengthSpeech: 2),
+			words: BreathPlanner.wordEnds(entry[\string], start, end, 2), event: (start: start, end: end, text: text));
+		machine.recent.add(group);
+		^group
+	}
+
+	// A ledger that is not running, so its sidecar is asked for nothing.
+	offlineLedger {
+		var sidecar = (maxTextBytes: nil, forget: {}, cancel: {});
+		sidecar.know = true;
+		^BreatherLedger(nil, sidecar, \test)
+	}
+
+	test_aLostServersCutGroupIsSpokenAgainFromTheWordItCut {
+		var ledger = this.offlineLedger, machine = BreatherStateMachine(nil, nil, ledger, host);
+		var said = ledger.add("one two three four"), next = ledger.add("and then more"), spoken, reports, words;
+		// Its one group was spoken, so the text was done (as BreatherLedger.spoken leaves it).
+		said[\offset] = said[\size];
+		said[\sent] = true;
+		ledger.queue.remove(said);
+		spoken = this.spokenGroupOf(machine, said, 0, said[\size]);
+		words = spoken[\words];
+		// Heard a little past the end of the second word: the third is said again whole.
+		reports = machine.serverLost(100 + words[1][1] + 0.01);
+		this.assertEquals(reports.size, 1, "one text cut");
+		this.assertEquals(reports[0][\offset], 8, "from the third word");
+		this.assertEquals(reports[0][\unsaid], "three four", "the group's words from there");
+		this.assertFloatEquals(reports[0][\time], words[1][1] + 0.01 + 100 - 10, "heard until then, from the epoch");
+		this.assertEquals(ledger.current, said, "the cut text comes first");
+		this.assertEquals(ledger.queue.asArray, [next], "ahead of the next");
+		this.assertEquals([said[\offset], said[\requested], said[\sent]], [8, 8, false],
+			"from the cut on, handed over again (the sidecar forgot a finished text)");
+		this.assertEquals([spoken[\event][\end], spoken[\event][\text], spoken[\event][\cut]], [8, "one two ", true],
+			"the history's record ends at the cut");
+		this.assert(machine.recent.isEmpty, "and nothing is cut twice");
+	}
+
+	test_aLostServerResumesNeitherAGroupHeardWholeNorADroppedText {
+		var ledger = this.offlineLedger, machine = BreatherStateMachine(nil, nil, ledger, host);
+		var heard = ledger.add("heard to the end"), dropped = ledger.add("interrupted before");
+		this.spokenGroupOf(machine, heard, 0, heard[\size]);
+		this.spokenGroupOf(machine, dropped, 0, dropped[\size])[\time] = 103;
+		ledger.dropText(dropped);
+		this.assertEquals(machine.serverLost(102.5), [], "nothing to say again");
+		this.assertEquals(heard[\offset], 0, "the ledger is as it was");
+		this.assertEquals(ledger.entries, [heard], "with the dropped text gone");
+	}
+
 	test_aTextsAtIsChecked {
 		this.assertEquals(BreatherStateMachine.checkAt(nil, nil), nil, "no at");
 		this.assertEquals(BreatherStateMachine.checkAt(12, nil), 12.0, "a time");
