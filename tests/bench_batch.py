@@ -78,7 +78,7 @@ def main() -> None:
 
         with LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, host="127.0.0.1",
                           dashboard_address=None) as cluster:
-            wall = run_batch(lines, ["--scheduler", cluster.scheduler_address])
+            wall, _ = run_batch(lines, ["--scheduler", cluster.scheduler_address])
         speed = count / wall
         print(f"Dask LocalCluster, {cores} worker processes: {wall:.1f} s, {speed:.2f} lines/s, "
               f"efficiency {speed / (base or speed) / cores:.0%}", flush=True)
