@@ -12,6 +12,14 @@ workers run), the sidecar's TTS worker starting after sclang's compile: 1 worker
 3.02 lines/s; 2 workers 279.0 s, 3.58 lines/s, efficiency 59%; a Dask LocalCluster of 2
 worker processes 307.7 s, 3.25 lines/s, efficiency 54%. Two sessions at once share the 2
 cores (each is sclang, scsynth in NRT, a sidecar and the report).
+
+Measured 2026-12-18, 200 lines (1,915 s of audio): 1 worker 46.5-55.1 s, 34.8x; 2 workers
+34.1-36.9 s, 5.4-5.9 lines/s, 56.2x real time (goal 120x), 0.34 s of a worker's time a line.
+Where it goes (a session of 8 lines against one of 32, CPU time): each line 0.17 s, of which
+scsynth 0.12 s (its start alone, plugins and tables, 0.075 s: one NRT scsynth a take); each
+session 2.6 s (sclang's compile 0.8 s, the Python processes 1.8 s). 120x needs about 0.17 s of
+a core a line in all: one NRT scsynth a session and sessions of 40 lines or more, and longer
+sessions change espeak-ng's sound of their later lines (see the module's words of batch.py).
 """
 
 from __future__ import annotations

@@ -7,6 +7,11 @@ runs it, `breather parse FILE` of 1 MB (Python's start and the syllable dictiona
 and a million characters of Chinese without spaces, where every character is a word. All with the
 default budget, style and urgency rule.
 Run: .venv/bin/python tests/bench_parse.py
+
+Measured 2026-12-18, before issue 23's changes (0c9079f) and after: 1 MB 0.83-0.86 s -> 0.55 s,
+4 MB 3.40 s -> 2.21 s (ratio 4.05), the whole command on 1 MB 1.34 s -> 0.91 s, a million
+characters of Chinese 3.84 s -> 2.09 s; the same groups, byte for byte, on 108 cases (texts,
+styles, markers, languages).
 """
 
 import statistics

@@ -15,16 +15,15 @@ shipped Piper voice (--no-plot), against Piper alone on the same groups in this 
 limit a Piper render has), with its peak memory.
 Run: .venv/bin/python tests/bench_render.py [MINUTES ...] [--espeak-only]
 
-Measured 2026-12-15 on 2 cores of a machine whose speed drifted by up to 1.4x within minutes,
-with the offline take's sclang starting without the server's SynthDefs, the character built
-while the first group is spoken, num2words and pyphen imported at first use and the take's
-files written faster: 1 min, 25.8x to 32.6x with --no-plot and 12.7x to 20.1x with the plot
-(the limit of all the work 35x to 44x: 2.5 to 3.1 s of CPU); 20 min, 125.7x to 198.3x with
---no-plot and 58x to 97x with the plot (limits: NRT 296x to 365x, 3.0 to 3.6 s of scsynth;
-all the work 178x to 248x, 8.7 to 12.1 s of CPU; espeak-ng over 900x). Against the render
-before these changes, in turn on one machine (farm-bench, cold cache, --no-plot): wall time
-0.81 of it on 1 min, 0.82 on 20 min. On two cores neither goal is within the limit of all
-the work, and 300x on 20 min is close to scsynth's own.
+Measured 2026-12-18 on 2 cores, one run each, the code before issue 23's changes (0c9079f) and
+after, in turn: 20 min with the plot 13.91 s (77x) -> 8.83 s (122x, 0.77 of the limit of all
+the work), --no-plot 6.08 s (177x) -> 4.62 s (233x, 0.74), the plot's wall time over
+--no-plot's 2.29 -> 1.91 (goal 1.3, not met: the plot is 6.9 s of CPU, half of all the work);
+1 min, the ratio 1.94 -> 1.51. Peak RSS 276-282 MiB before and after. With the Piper voice
+(3 min): 6.5x to 9.1x real time, 0.43 to 0.56 of Piper alone on the same groups (goal 0.8, not
+met: 3 s from sclang's compile to the first group, and Piper's worker, niced, shares the cores),
+peak RSS 561-576 MiB (goal 500, not met: the Piper worker holds 290-310 MB while it speaks, its
+decoder's tensors for a group; the rest of the tree about 260 MB).
 """
 
 from __future__ import annotations

@@ -10,6 +10,10 @@ measuring, the cache, the pipes to its TTS workers; goal <= 1.2 ms, issue 23) an
 worker processes (the synthesis), over every group of the 20-minute text (benchtext) asked for
 in turn, from when the sidecar has warmed up.
 Run: .venv/bin/python tests/bench_sidecar.py [GROUPS]
+
+Measured 2026-12-18, two runs each, the code before issue 23's changes (0c9079f) and after: CPU
+per group in the sidecar's process 2.46-2.72 ms -> 1.46-1.68 ms (goal 1.2 ms, not met), in its
+TTS workers 3.7-3.8 ms both (now with the file's measurement, 0.5 ms, moved there).
 """
 
 from __future__ import annotations
