@@ -14,6 +14,9 @@ var more = BreatherJSON.write((
 	neuralVoice: BreatherProtocol.neuralVoice, neuralByDefault: BreatherProtocol.neuralByDefault,
 	visemes: BreatherProtocol.visemes,
 	mouthTrackChannels: BreatherRig.mouthTrackChannels,
+	// The scope's shades of the inspiration and the speech, as red, green, blue (the plot's colours).
+	scopeShades: [\inspiration, \expiration].collect { |state|
+		BreatherScope.shades[BreatherProtocol.stateCode(state)].asArray.keep(3) },
 	// The default tables, complete, for the mirror's end-to-end tests of the mouth's shapes.
 	tables: (blend: BreatherMapping.table(\blend, \default), parameters: BreatherMapping.table(\parameters, \default),
 		arkit: BreatherMapping.table(\values, \arkit)),

@@ -129,3 +129,13 @@ def test_the_default_voice_follows_one_rule(facts: dict) -> None:
     assert facts["voicesFor"] == [protocol.voice_for(voice, lang) for voice, lang in VOICE_CASES]
     english = [protocol.NEURAL_VOICE] * 3 if protocol.NEURAL_BY_DEFAULT else ["", "en", "EN_us"]
     assert facts["voicesFor"][:5] == [*english, "en-gb", "de"]
+
+
+def test_the_scope_shades_as_the_plot_does(facts: dict) -> None:
+    from matplotlib.colors import to_rgb
+
+    from breather.offline import plot
+
+    inspiration, speech = facts["scopeShades"]
+    assert inspiration == pytest.approx(to_rgb(plot.INSPIRATION_COLOR), abs=0.002)
+    assert speech == pytest.approx(to_rgb(plot.SPEECH_COLOR), abs=0.002)

@@ -106,7 +106,12 @@ def test_the_chest_follows_the_lung(live):
         assert s["chestRx"] == pytest.approx(44 + 18 * min(max(s["thorax"], 0), 4), abs=0.01)
         assert s["level"] == pytest.approx(250 * min(max(s["lung"] / top, 0), 1), abs=0.01)
     lungs, widths = [s["lung"] for s in samples], [s["chestRx"] for s in samples]
-    assert max(widths) - min(widths) > 3, "the chest visibly grows and shrinks"
+    thorax = [min(max(s["thorax"], 0), 4) for s in samples]
+    # The chest is 18 px wider a unit of thorax: it spans what the thorax does, and the thorax
+    # moves (a speech breath of this passage lifts it by about 0.17).
+    assert max(thorax) - min(thorax) > 0.1, "the thorax moves"
+    assert max(widths) - min(widths) == pytest.approx(18 * (max(thorax) - min(thorax)), abs=0.05), (
+        "the chest grows and shrinks with it")
     assert statistics.correlation(lungs, widths) > 0.95
 
 

@@ -34,6 +34,13 @@ TestBreatherGui : BreatherTest {
 
 	character { |name = \gui, params| ^super.character(server, name, port, params) }
 
+	// Wait (in the test's Routine) until `test` holds, at most `limit` seconds; whether it does.
+	waitUntil { |limit, test|
+		var deadline = Main.elapsedTime + limit;
+		while { test.value.not and: { Main.elapsedTime < deadline } } { 0.01.wait };
+		^test.value
+	}
+
 	// The dependants the window adds: of the character, its params and its mirror.
 	dependantCounts { |b| ^[b.dependants.size, b.params.dependants.size, b.mirror.dependants.size] }
 
@@ -127,6 +134,81 @@ TestBreatherGui : BreatherTest {
 		"BreatherGui: % draws in % s, % a second (rate %), % ms a draw".format(g.scope.draws,
 			(Main.elapsedTime - started).round(0.1), g.drawRate.round(0.1), g.rate, g.scope.drawMilliseconds.round(0.01)).postln;
 		this.assert(g.nowView.string.contains("station"), "the last group is shown: %".format(g.nowView.string));
+	}
+
+	test_theStateShownIsTheServersNotTheLanguages {
+		var b = this.character(\stateShown), g, frameAt, labelAt, changedAt, frames, poll;
+		if(b.isNil) { ^this };
+		g = b.gui;
+		frames = { |who, what, counter, time, values|
+			if(what == \frame and: { frameAt.isNil } and: { values[6].round == 1 }) { frameAt = Main.elapsedTime }
+		};
+		b.mirror.addDependant(frames);
+		b.addDependant({ |who, what, state| if(what == \state and: { state == \inspiration } and: { changedAt.isNil }) {
+			changedAt = Main.elapsedTime } });
+		poll = Routine { loop {
+			if(labelAt.isNil and: { g.stateView.string == "inspiration" }) { labelAt = Main.elapsedTime };
+			0.005.wait
+		} }.play(AppClock);
+		b.say("Hello there, my friend.");
+		this.waitUntil(20) { labelAt.notNil and: { frameAt.notNil } };
+		poll.stop;
+		b.mirror.removeDependant(frames);
+		this.assert(changedAt.notNil and: { frameAt.notNil } and: { labelAt.notNil }, "the breath was seen");
+		if(labelAt.notNil and: { frameAt.notNil }) {
+			"BreatherGui: the language's state changed % ms before the server's frames; the label % ms after them"
+				.format(((frameAt - changedAt) * 1000).round(1), ((labelAt - frameAt) * 1000).round(1)).postln;
+			this.assert(labelAt >= (frameAt - 0.01), "the label changes with the frames, not the language's state ahead of them");
+			this.assert((labelAt - frameAt) < ((2 / g.rate) + 0.05), "and within a redraw or two of them");
+		};
+	}
+
+	test_theWindowReflowsWhenResized {
+		// Smaller, not larger: the headless screen (Qt's offscreen platform) is no larger than the window.
+		var b = this.character(\reflowing), g, scope, slider, text, grown = -200 @ -100;
+		if(b.isNil) { ^this };
+		g = b.gui;
+		0.5.wait;  // shown and laid out: Qt resizes the views from their geometry then
+		scope = g.scope.view.bounds;
+		text = g.textView.bounds;
+		slider = g.sliders[\capacityLung].view.bounds;
+		g.window.bounds = g.window.bounds.resizeBy(grown.x, grown.y);
+		this.waitUntil(5) { g.scope.view.bounds.width != scope.width };
+		this.assertEquals(g.scope.view.bounds.width - scope.width, grown.x, "the scope takes the width it is given");
+		this.assertEquals(g.scope.view.bounds.height - scope.height, grown.y, "and the height");
+		this.assertEquals(g.textView.bounds.width - text.width, grown.x, "the text field as wide as the side");
+		this.assertEquals(g.sliders[\capacityLung].view.bounds.width, slider.width, "the parameters keep their width");
+	}
+
+	test_theScopesWordsNeverOverprintAndFitWhole {
+		var window = Window("words", Rect(0, 0, 400, 200)), scope = BreatherScope(window, Rect(0, 0, 400, 200));
+		var font = Font.sansSerif(10), places, right = 390;
+		// Two groups back to back, each saying more than fits in its time: the second group's first
+		// words run into the first group's last ones, and the last words run past the right edge.
+		scope.addGroup((time: 0, duration: 1, spoken: "alpha beta gamma delta epsilon zeta"));
+		scope.addGroup((time: 1, duration: 1, spoken: "eta theta iota kappa lambda mu"));
+		scope.addGroup((time: 2.8, duration: 1, spoken: "nu xi omicron pi rho sigma"));
+		places = scope.wordPlaces(0, 3, 50, right, font);
+		this.assert(places.size > 6, "most words are shown (% of 18)".format(places.size));
+		this.assert(places.any { |p| p[0] == "eta" }, "the second group's first word is shown");
+		[0, 1].do { |row|
+			var mine = places.select { |p| p[2] == row }.sort { |a, b| a[1] <= b[1] };
+			mine.doAdjacentPairs { |a, b|
+				this.assert((a[1] + a[0].bounds(font).width) <= b[1], "'%' and '%' do not overprint".format(a[0], b[0]));
+			};
+		};
+		places.do { |p|
+			this.assert((p[1] + p[0].bounds(font).width) <= right, "'%' fits before the right edge".format(p[0]));
+		};
+		window.close;
+	}
+
+	test_theScopesShadesAreThePlotsColours {
+		// The plot's (breather.offline.plot): inspirations matplotlib's tab:orange, speech tab:blue.
+		var inspiration = BreatherScope.shades[BreatherProtocol.stateCode(\inspiration)];
+		var speech = BreatherScope.shades[BreatherProtocol.stateCode(\expiration)];
+		this.assert(inspiration.red > inspiration.blue, "inspiration orange: %".format(inspiration));
+		this.assert(speech.blue > speech.red, "speech blue: %".format(speech));
 	}
 
 	test_theQueueIsShown {

@@ -40,6 +40,10 @@ PLOT_COLUMNS = 4000
 PAGE_SECONDS = 180.0
 # The processes that draw a long take's plots beside this one (the module's words).
 PLOT_HELPERS = 1
+# The shades of the inspirations and the speech; BreatherScope's are the same colours (held
+# together by test_protocol_sc).
+INSPIRATION_COLOR = "tab:orange"
+SPEECH_COLOR = "tab:blue"
 
 
 def load_plotting() -> Any:
@@ -239,8 +243,8 @@ def _plot_span(take: Take, span: Span) -> None:
     speech = [(b["speech_start"], b["speech_end"] - b["speech_start"]) for b in shown]
     for ax in (top, bottom):  # one collection each: spans across the whole height
         across = ax.get_xaxis_transform()
-        ax.broken_barh(inspirations, (0, 1), transform=across, color="tab:orange", alpha=0.3, linewidth=0)
-        ax.broken_barh(speech, (0, 1), transform=across, color="tab:blue", alpha=0.07, linewidth=0)
+        ax.broken_barh(inspirations, (0, 1), transform=across, color=INSPIRATION_COLOR, alpha=0.3, linewidth=0)
+        ax.broken_barh(speech, (0, 1), transform=across, color=SPEECH_COLOR, alpha=0.07, linewidth=0)
     if labels:
         for i, b in enumerate(shown):
             label = " ".join(b["text"].split())

@@ -10,7 +10,8 @@ with a field and a button to save the parameters as a preset of your own.
 
 On the right, a text field with Say, Skip, Interrupt (now, at the end of the word, at the
 end of the group), Clear and Stop; the group being spoken and the queue; and a
-BreatherScope, the live scrolling view of lung, thorax, abdomen and neck.
+BreatherScope, the live scrolling view of lung, thorax, abdomen and neck. The state shown is
+the scope's, the newest frame's. The window resizes: the playing side takes the room.
 Skip, Interrupt and Clear are called only where the character has them (`respondsTo`), and
 are greyed out where it does not.
 
@@ -80,7 +81,7 @@ BreatherGui {
 		lowSliders = IdentityDictionary.new;
 		pinButtons = IdentityDictionary.new;
 		bounds = bounds ?? { Rect(80, 80, 1000, 600) };
-		window = Window("Breather: %".format(character.name), bounds, resizable: false);
+		window = Window("Breather: %".format(character.name), bounds);
 		window.view.background = Color.gray(0.93);
 		this.prMakeParameterViews(window.view, Rect(0, 0, 470, bounds.height));
 		this.prMakePlayingViews(window.view, Rect(470, 0, bounds.width - 470, bounds.height));
@@ -134,8 +135,10 @@ BreatherGui {
 
 	// --- private -----------------------------------------------------------------------------
 
+	// The parameters keep their width and run down the window's height (`resize` 4); the playing
+	// side takes the rest: its text, lines and list as wide as it is, its scope all that is left.
 	prMakeParameterViews { |parent, rect|
-		var view = CompositeView(parent, rect), flow, width = rect.width - 16;
+		var view = CompositeView(parent, rect).resize_(4), flow, width = rect.width - 16;
 		view.addFlowLayout(8 @ 8, 4 @ 3);
 		flow = view.decorator;
 		StaticText(view, 150 @ 22).string_(character.name.asString).font_(Font.sansSerif(16, true));
@@ -171,11 +174,12 @@ BreatherGui {
 	}
 
 	prMakePlayingViews { |parent, rect|
-		var view = CompositeView(parent, rect), flow, width = rect.width - 16;
+		var view = CompositeView(parent, rect).resize_(5), flow, width = rect.width - 16;
 		var buttonWidth = (width - 20) / 6;
 		view.addFlowLayout(8 @ 8, 4 @ 4);
 		flow = view.decorator;
-		textView = TextView(view, width @ 58).string_("Hello there. I was wondering_ whether you could help me. I seem to have lost my way.");
+		textView = TextView(view, width @ 58).resize_(2)
+			.string_("Hello there. I was wondering_ whether you could help me. I seem to have lost my way.");
 		textView.font = Font.sansSerif(12);
 		flow.nextLine;
 		sayButton = Button(view, buttonWidth @ 24).font_(font).states_([["Say"]]).action_({ this.say });
@@ -190,13 +194,14 @@ BreatherGui {
 		stopButton = Button(view, buttonWidth @ 24).font_(font).states_([["Stop", Color.white, Color(0.7, 0.15, 0.1)]])
 			.action_({ this.stop });
 		flow.nextLine;
-		nowView = StaticText(view, width @ 20).string_("speaking: —").font_(Font.sansSerif(11));
+		nowView = StaticText(view, width @ 20).resize_(2).string_("speaking: —").font_(Font.sansSerif(11));
 		flow.nextLine;
-		queueView = ListView(view, width @ 62).font_(Font.sansSerif(10)).selectionMode_(\none);
+		queueView = ListView(view, width @ 62).resize_(2).font_(Font.sansSerif(10)).selectionMode_(\none);
 		flow.nextLine;
-		messageView = StaticText(view, width @ 18).font_(Font.sansSerif(10)).stringColor_(Color.gray(0.3));
+		messageView = StaticText(view, width @ 18).resize_(2).font_(Font.sansSerif(10)).stringColor_(Color.gray(0.3));
 		flow.nextLine;
 		scope = BreatherScope(view, width @ (rect.height - flow.top - 8));
+		scope.view.resize = 5;
 	}
 
 	prHeading { |view, string, width|
@@ -270,7 +275,9 @@ BreatherGui {
 		ticks = ticks + 1;
 		if(character.params !== watchedParams) { this.prWatchParams };
 		if(paramsDirty) { paramsDirty = false; this.prShowParams };
-		state = character.state;
+		// The newest frame's state, not the character's: the language runs ahead of the server by
+		// its latency, and the label shows what the scope beside it does.
+		state = scope.latestState ? character.state;
 		if(state != lastState) {
 			lastState = state;
 			stateView.string = state.asString;
