@@ -157,11 +157,9 @@ def test_a_killed_render_leaves_no_process_and_the_next_run_removes_its_work_fol
     assert (out / "short.wav").is_file()
 
 
-def test_a_dialogue_stopped_by_sigterm_leaves_nothing(tmp_path):
-    script = tmp_path / "scene.txt"
-    script.write_text("".join(f"{'ADA' if i % 2 else 'BEN'}: {line}\n"
-                              for i, line in enumerate(PASSAGE.read_text().split(". ") * 3) if line.strip()))
-    take = Take("render", "--dialogue", str(script), "--out", str(tmp_path / "out"), "--no-plot")
+def assert_sigterm_leaves_nothing(take: Take, out: Path) -> None:
+    """Once `take` renders (its scsynth runs), SIGTERM ends it with 128 + 15 and leaves no process
+    and no work folder in `out`."""
     try:
         take.wait_for("scsynth")
         code, err = take.stop(signal.SIGTERM)
@@ -170,23 +168,23 @@ def test_a_dialogue_stopped_by_sigterm_leaves_nothing(tmp_path):
         take.kill_all()
     assert left == [], f"SIGTERM left these running: {left}"
     assert code == 128 + signal.SIGTERM, err
-    assert list((tmp_path / "out").glob(WORK_FOLDERS)) == []
+    assert list(out.glob(WORK_FOLDERS)) == []
+
+
+def test_a_dialogue_stopped_by_sigterm_leaves_nothing(tmp_path):
+    script = tmp_path / "scene.txt"
+    script.write_text("".join(f"{'ADA' if i % 2 else 'BEN'}: {line}\n"
+                              for i, line in enumerate(PASSAGE.read_text().split(". ") * 3) if line.strip()))
+    assert_sigterm_leaves_nothing(Take("render", "--dialogue", str(script), "--out", str(tmp_path / "out"),
+                                       "--no-plot"), tmp_path / "out")
 
 
 def test_a_batch_stopped_by_sigterm_stops_every_session(tmp_path):
     lines = tmp_path / "lines.csv"
     text = PASSAGE.read_text().replace('"', "'").replace("\n", " ")
     lines.write_text("id,text,seed\n" + "".join(f'line{i},"{text}",{i}\n' for i in range(6)))
-    take = Take("batch", str(lines), "--out", str(tmp_path / "out"), "--workers", "2", "--no-plot")
-    try:
-        take.wait_for("scsynth")
-        code, err = take.stop(signal.SIGTERM)
-        left = take.left_running()
-    finally:
-        take.kill_all()
-    assert left == [], f"SIGTERM left these running: {left}"
-    assert code == 128 + signal.SIGTERM, err
-    assert list((tmp_path / "out").glob(WORK_FOLDERS)) == []
+    assert_sigterm_leaves_nothing(Take("batch", str(lines), "--out", str(tmp_path / "out"), "--workers", "2",
+                                       "--no-plot"), tmp_path / "out")
 
 
 def test_a_killed_batch_leaves_the_takes_it_finished_to_the_next_run(tmp_path):

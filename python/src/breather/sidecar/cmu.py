@@ -12,10 +12,10 @@ its start. A missing, unreadable or unwritable cache file only means counting ag
 
 from __future__ import annotations
 
+import contextlib
 import importlib.metadata
 import json
 import os
-import tempfile
 import threading
 from pathlib import Path
 
@@ -62,19 +62,14 @@ def _load() -> dict[str, int]:
 
 def _keep(counts: dict[str, int], path: Path) -> None:
     # Written beside it and renamed: a process reading it at the same time never sees half.
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False,
-                                         encoding="utf-8") as out:
-            try:
-                json.dump(counts, out, separators=(",", ":"))
-            except OSError:
-                out.close()
-                os.unlink(out.name)
-                raise
-        os.replace(out.name, path)
+        temporary.write_text(json.dumps(counts, separators=(",", ":")), encoding="utf-8")
+        os.replace(temporary, path)
     except OSError:
-        pass  # no cache: the next process counts again
+        with contextlib.suppress(OSError):
+            temporary.unlink()  # no cache: the next process counts again
 
 
 def _count_dictionary() -> dict[str, int]:

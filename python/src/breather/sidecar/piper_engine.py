@@ -306,19 +306,19 @@ def _rewritten_graph(model_path: Path) -> str | bytes:
     except Exception as error:  # noqa: BLE001 - onnx's errors have no common base
         raise TTSRequestError(f"Piper voice {model_path}: its graph cannot run: {_one_line(error)}") from None
     graph: str | bytes
+    temporary = kept.with_name(f".{kept.name}.{os.getpid()}.tmp")
     try:
         kept.parent.mkdir(parents=True, exist_ok=True)
         for older in kept.parent.glob(f"{kept.name.split('-')[0]}-*.onnx"):
             if older != kept:
                 older.unlink(missing_ok=True)  # made from an earlier state of the same file
-        temporary = kept.with_name(f".{kept.name}.{os.getpid()}.tmp")
         onnx.save(model, str(temporary))
         os.replace(temporary, kept)
         graph = str(kept)
     except OSError as error:
         log.warning("cannot keep the rewritten graph of %s in %s (%s): it is rewritten at every load",
                     model_path, kept.parent, error.strerror or error)
-        with contextlib.suppress(OSError, UnboundLocalError):
+        with contextlib.suppress(OSError):
             os.remove(temporary)
         graph = model.SerializeToString()
     del model
